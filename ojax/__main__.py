@@ -1,0 +1,5 @@
+import sys
+
+from ojax.cli import main
+
+sys.exit(main())

@@ -1,0 +1,1 @@
+"""Subcommands of the ``ojax`` console script (see :mod:`ojax.cli`)."""

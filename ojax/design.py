@@ -1,0 +1,186 @@
+"""Design and environment types: frozen dataclasses registered as JAX pytrees.
+
+Continuous parameters are array leaves, so ``jax.vmap`` over a batch of designs and
+``jax.grad`` with respect to a design just work; only topology (polygon sides ``n``) is
+static metadata. All quantities are SI (m, rad, m^2, kg/m^3, m/s).
+
+Construction never validates (JAX rebuilds these objects from tracers inside
+transformations); call :meth:`ArmDesign.validate` at the API boundary, outside ``jit``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+Array = Any  # a jax.Array, numpy array or Python scalar
+
+#: Angle between the Kresling panel side ``b`` and the base polygon plane in the
+#: fabricated (flat-folded) state, as given by the paper ("a 95 deg angle").
+PANEL_ANGLE = math.radians(95.0)
+
+
+def derive_theta_int(a: float, b: float, n: int, panel_angle: float = PANEL_ANGLE) -> float:
+    """Initial twist of a Kresling tower from its fabricated panel geometry.
+
+    The panel side ``b`` leans ``panel_angle - 90 deg`` past the vertical, so its
+    horizontal projection ``b |cos(panel_angle)|`` is the chord ``2 R sin(theta/2)``
+    between a bottom vertex and its twisted top vertex, which is exactly the term that
+    Eq. 18 subtracts: ``H^2 = b^2 - 2 R^2 (1 - cos theta)``. With ``a = b = 15 mm`` and
+    ``n = 4`` this gives 7.07 deg, the paper's "theta_int ~ 7 deg" (see MODEL.md).
+
+    Arguments:
+        a: polygon side (m).
+        b: panel side (m).
+        n: polygon sides.
+        panel_angle: angle between ``b`` and the base plane (rad).
+
+    Returns:
+        theta_int (rad).
+    """
+    R = a / (2.0 * math.sin(math.pi / n))
+    chord = b * abs(math.cos(panel_angle))
+    return 2.0 * math.asin(chord / (2.0 * R))
+
+
+def _f32(x):
+    """A float32 default: a hashable NumPy scalar for scalars, an array otherwise."""
+    return np.float32(x) if np.ndim(x) == 0 else np.asarray(x, dtype=np.float32)
+
+
+_N_DEFAULT = 4
+_A_DEFAULT = 0.015
+_THETA_INT_DEFAULT = derive_theta_int(_A_DEFAULT, _A_DEFAULT, _N_DEFAULT)
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmDesign:
+    """One swimming arm: three serially connected Kresling towers and a paddle.
+
+    Fields use the paper's notation ("Modeling of Swimming Locomotion").
+
+    Attributes:
+        a: polygon side length (m); paper: 15 mm.
+        b: panel side length (m); paper: 15 mm.
+        L_s: supporting link length (m), Eq. 20; paper: 16 mm.
+        L_p: paddle link length (m), Eq. 20; not given by the paper (MODEL.md).
+        theta_int: initial tower twist (rad), Eq. 20; derived by :func:`derive_theta_int`.
+        q_min: lower joint limits, shape (3,) (rad), relative to theta_int.
+        q_max: upper joint limits, shape (3,) (rad), relative to theta_int.
+        plate_area: paddle plate area (m^2); not given by the paper (MODEL.md).
+        n: polygon sides (static topology); n = 4 reproduces theta_int ~ 7 deg.
+    """
+
+    a: Array = _f32(_A_DEFAULT)
+    b: Array = _f32(_A_DEFAULT)
+    L_s: Array = _f32(0.016)
+    L_p: Array = _f32(0.020)
+    theta_int: Array = _f32(_THETA_INT_DEFAULT)
+    q_min: Array = dataclasses.field(default_factory=lambda: _f32([0.0, 0.0, 0.0]))
+    q_max: Array = dataclasses.field(default_factory=lambda: _f32([1.2, 1.2, 1.2]))
+    plate_area: Array = _f32(9.0e-4)
+    n: int = dataclasses.field(default=_N_DEFAULT, metadata=dict(static=True))
+
+    @property
+    def R(self) -> Array:
+        """Circumradius of the base polygon, R = a / (2 sin(pi/n)) (m)."""
+        return self.a / (2.0 * jnp.sin(jnp.pi / self.n))
+
+    def astype(self, dtype) -> ArmDesign:
+        """The same design with every continuous leaf cast to ``dtype``."""
+        return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), self)
+
+    def replace(self, **changes) -> ArmDesign:
+        """A copy with some fields changed (``dataclasses.replace``)."""
+        return dataclasses.replace(self, **changes)
+
+    def validate(self) -> ArmDesign:
+        """Check feasibility outside ``jit``; return ``self`` or raise ``ValueError``.
+
+        Works on a single design or a batch (leading axes on every leaf). The message
+        names the field and its valid range. Eq. 18 needs
+        ``b^2 > 2 R^2 (1 - cos theta)`` over the whole twist range
+        ``theta_int + [q_min, q_max]`` (strict, so the tower keeps a positive height and a
+        finite gradient).
+        """
+        if not isinstance(self.n, int | np.integer) or self.n < 3:
+            raise ValueError(f"n (polygon sides) must be an integer >= 3, got {self.n!r}")
+        vals = {}
+        for f in dataclasses.fields(self):
+            if f.name == "n":
+                continue
+            try:
+                vals[f.name] = np.asarray(getattr(self, f.name), dtype=np.float64)
+            except TypeError as e:  # tracers
+                raise ValueError(
+                    f"{f.name}: validate() runs outside jit on concrete values ({e})"
+                ) from None
+            if not np.all(np.isfinite(vals[f.name])):
+                raise ValueError(f"{f.name} must be finite, got {vals[f.name]}")
+        for name in ("a", "b", "L_s", "L_p", "plate_area"):
+            if np.any(vals[name] <= 0):
+                raise ValueError(f"{name} must be > 0 (valid range (0, inf)), got {vals[name]}")
+        for name in ("q_min", "q_max"):
+            if vals[name].shape[-1:] != (3,):
+                raise ValueError(f"{name} must have shape (..., 3), got {vals[name].shape}")
+        if np.any(vals["q_min"] >= vals["q_max"]):
+            raise ValueError(f"q_min must be < q_max elementwise, got {vals['q_min']} and {vals['q_max']}")
+        th = vals["theta_int"][..., None]
+        lo, hi = th + vals["q_min"], th + vals["q_max"]
+        if np.any(lo <= -np.pi) or np.any(hi >= np.pi):
+            raise ValueError("theta_int + q must lie in (-pi, pi) (valid range of a tower twist)")
+        # 1 - cos(theta) is maximal at the largest |theta| of the range.
+        th_abs = np.maximum(np.abs(lo), np.abs(hi))
+        R = vals["a"][..., None] / (2.0 * np.sin(np.pi / self.n))
+        b = vals["b"][..., None]
+        if np.any(b**2 <= 2 * R**2 * (1 - np.cos(th_abs))):
+            # the largest twist the panel side b allows
+            th_lim = np.arccos(np.clip(1 - b**2 / (2 * R**2), -1, 1))
+            raise ValueError(
+                "b (panel side) too short for the joint range: Eq. 18 needs "
+                "b > 2 R sin(|theta_int + q|/2), i.e. theta_int + q_max within "
+                f"(-{np.min(th_lim):.4f}, {np.min(th_lim):.4f}) rad; got b = {vals['b']}, "
+                f"largest |theta| = {np.max(th_abs):.4f} rad"
+            )
+        return self
+
+
+@dataclasses.dataclass(frozen=True)
+class Fluid:
+    """Fluid and stroke constants of the thrust model F = 1/2 C_d rho A V^2.
+
+    Attributes:
+        rho: fluid density (kg/m^3); water, 1000.
+        C_d: drag coefficient of the paddle; a square flat plate normal to the flow has
+            C_d ~ 1.17 (Hoerner), a 2-D plate ~ 2; default 1.2.
+        V: constant relative stroke speed (m/s) of the paper's model; default 0.1.
+    """
+
+    rho: Array = _f32(1000.0)
+    C_d: Array = _f32(1.2)
+    V: Array = _f32(0.1)
+
+    def astype(self, dtype) -> Fluid:
+        """The same fluid with every leaf cast to ``dtype``."""
+        return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), self)
+
+    def validate(self) -> Fluid:
+        """Raise ``ValueError`` naming the field if a constant is not positive and finite."""
+        for f in dataclasses.fields(self):
+            v = np.asarray(getattr(self, f.name), dtype=np.float64)
+            if not np.all(np.isfinite(v)) or np.any(v <= 0):
+                raise ValueError(f"{f.name} must be > 0 and finite (valid range (0, inf)), got {v}")
+        return self
+
+
+jax.tree_util.register_dataclass(
+    ArmDesign,
+    data_fields=["a", "b", "L_s", "L_p", "theta_int", "q_min", "q_max", "plate_area"],
+    meta_fields=["n"],
+)
+jax.tree_util.register_dataclass(Fluid, data_fields=["rho", "C_d", "V"], meta_fields=[])
