@@ -55,7 +55,28 @@ def _f32(x):
 
 _N_DEFAULT = 4
 _A_DEFAULT = 0.015
-_THETA_INT_DEFAULT = derive_theta_int(_A_DEFAULT, _A_DEFAULT, _N_DEFAULT)
+
+#: Exact default values (SI) of the continuous ArmDesign fields; see MODEL.md.
+ARM_DEFAULTS = dict(
+    a=_A_DEFAULT,
+    b=_A_DEFAULT,
+    L_s=0.016,
+    L_p=0.020,
+    theta_int=derive_theta_int(_A_DEFAULT, _A_DEFAULT, _N_DEFAULT),
+    q_min=(0.0, 0.0, 0.0),
+    q_max=(1.2, 1.2, 1.2),
+    plate_area=9.0e-4,
+)
+#: Exact default values (SI) of the Fluid fields.
+FLUID_DEFAULTS = dict(rho=1000.0, C_d=1.2, V=0.1)
+
+
+def _create(cls, defaults, dtype, fields, static):
+    unknown = set(fields) - set(defaults) - set(static)
+    if unknown:
+        raise ValueError(f"unknown field(s) {sorted(unknown)}; valid: {sorted(defaults)}")
+    vals = {k: jnp.asarray(fields.get(k, v), dtype) for k, v in defaults.items()}
+    return cls(**vals, **{k: fields[k] for k in static if k in fields})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,15 +97,25 @@ class ArmDesign:
         n: polygon sides (static topology); n = 4 reproduces theta_int ~ 7 deg.
     """
 
-    a: Array = _f32(_A_DEFAULT)
-    b: Array = _f32(_A_DEFAULT)
-    L_s: Array = _f32(0.016)
-    L_p: Array = _f32(0.020)
-    theta_int: Array = _f32(_THETA_INT_DEFAULT)
-    q_min: Array = dataclasses.field(default_factory=lambda: _f32([0.0, 0.0, 0.0]))
-    q_max: Array = dataclasses.field(default_factory=lambda: _f32([1.2, 1.2, 1.2]))
-    plate_area: Array = _f32(9.0e-4)
+    a: Array = _f32(ARM_DEFAULTS["a"])
+    b: Array = _f32(ARM_DEFAULTS["b"])
+    L_s: Array = _f32(ARM_DEFAULTS["L_s"])
+    L_p: Array = _f32(ARM_DEFAULTS["L_p"])
+    theta_int: Array = _f32(ARM_DEFAULTS["theta_int"])
+    q_min: Array = dataclasses.field(default_factory=lambda: _f32(ARM_DEFAULTS["q_min"]))
+    q_max: Array = dataclasses.field(default_factory=lambda: _f32(ARM_DEFAULTS["q_max"]))
+    plate_area: Array = _f32(ARM_DEFAULTS["plate_area"])
     n: int = dataclasses.field(default=_N_DEFAULT, metadata=dict(static=True))
+
+    @classmethod
+    def create(cls, dtype=jnp.float32, **fields) -> ArmDesign:
+        """A design whose leaves are ``dtype`` arrays built from exact values.
+
+        Unset fields take :data:`ARM_DEFAULTS` (so ``create(dtype=jnp.float64)`` has the
+        exact decimal defaults, unlike ``ArmDesign().astype(jnp.float64)``, which widens
+        the float32 roundings). Does not validate: call :meth:`validate`.
+        """
+        return _create(cls, ARM_DEFAULTS, dtype, fields, static=("n",))
 
     @property
     def R(self) -> Array:
@@ -129,7 +160,9 @@ class ArmDesign:
             if vals[name].shape[-1:] != (3,):
                 raise ValueError(f"{name} must have shape (..., 3), got {vals[name].shape}")
         if np.any(vals["q_min"] >= vals["q_max"]):
-            raise ValueError(f"q_min must be < q_max elementwise, got {vals['q_min']} and {vals['q_max']}")
+            raise ValueError(
+                f"q_min must be < q_max elementwise, got {vals['q_min']} and {vals['q_max']}"
+            )
         th = vals["theta_int"][..., None]
         lo, hi = th + vals["q_min"], th + vals["q_max"]
         if np.any(lo <= -np.pi) or np.any(hi >= np.pi):
@@ -161,9 +194,14 @@ class Fluid:
         V: constant relative stroke speed (m/s) of the paper's model; default 0.1.
     """
 
-    rho: Array = _f32(1000.0)
-    C_d: Array = _f32(1.2)
-    V: Array = _f32(0.1)
+    rho: Array = _f32(FLUID_DEFAULTS["rho"])
+    C_d: Array = _f32(FLUID_DEFAULTS["C_d"])
+    V: Array = _f32(FLUID_DEFAULTS["V"])
+
+    @classmethod
+    def create(cls, dtype=jnp.float32, **fields) -> Fluid:
+        """A fluid whose leaves are ``dtype`` arrays from exact values (see ArmDesign.create)."""
+        return _create(cls, FLUID_DEFAULTS, dtype, fields, static=())
 
     def astype(self, dtype) -> Fluid:
         """The same fluid with every leaf cast to ``dtype``."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from ojax.design import Array, ArmDesign, Fluid
+from ojax.design import ArmDesign, Array, Fluid
 from ojax.kinematics import arm_fk
 
 #: Swimming (forward) direction in the arm base frame: +y (paper: "forward direction (y+)").

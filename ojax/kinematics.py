@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from ojax.design import Array, ArmDesign
+from ojax.design import ArmDesign, Array
 from ojax.kresling import tower_height
 
 
@@ -131,9 +131,13 @@ def arm_dh_table(q: Array, design: ArmDesign) -> Array:
         (..., 6, 4) array of rows (alpha, a, d, theta) in rad and m.
     """
     j = arm_joints(q, design)
-    th, H = j.theta_t, j.d - jnp.stack(
-        jnp.broadcast_arrays(design.L_s, design.L_s, design.L_p), axis=-1
-    ).astype(j.d.dtype)
+    th, H = (
+        j.theta_t,
+        j.d
+        - jnp.stack(jnp.broadcast_arrays(design.L_s, design.L_s, design.L_p), axis=-1).astype(
+            j.d.dtype
+        ),
+    )
     zero = jnp.zeros_like(th[..., 0])
     half_pi = jnp.pi / 2 + zero
     a = design.a + zero

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from ojax.design import Array, ArmDesign
+from ojax.design import ArmDesign, Array
 
 
 def circumradius(a: Array, n: int) -> Array:

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from ojax.design import Array, ArmDesign
+from ojax.design import ArmDesign, Array
 from ojax.hydro import NORMAL_AXIS, SWIM_AXIS
 from ojax.kinematics import arm_joints
 from ojax.kresling import tower_feasible
