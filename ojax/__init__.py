@@ -3,7 +3,7 @@
 Public surface. Every function is pure, jit- and vmap-compatible, SI units inside.
 """
 
-from ojax.design import ArmDesign, Fluid, derive_theta_int
+from ojax.design import ArmDesign, CrawlDesign, Fluid, derive_theta_int
 from ojax.hydro import paddle_normal, projected_area, thrust
 from ojax.kinematics import (
     ArmJoints,

@@ -222,3 +222,93 @@ jax.tree_util.register_dataclass(
     meta_fields=["n"],
 )
 jax.tree_util.register_dataclass(Fluid, data_fields=["rho", "C_d", "V"], meta_fields=[])
+
+
+# --------------------------------------------------------------------------- crawling
+#: Field names of :class:`CrawlDesign` that are lengths (m) and must be > 0.
+_CRAWL_LENGTHS = ("h_f", "H_f", "b_f", "r_f", "h_r", "H_r", "b_r", "r_r", "L")
+#: Field names of :class:`CrawlDesign` that are friction coefficients.
+_CRAWL_MUS = ("mu_toe_f", "mu_sole_f", "mu_toe_r", "mu_sole_r")
+#: Valid range of every friction coefficient (dimensionless).
+MU_RANGE = (0.0, 2.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class CrawlDesign:
+    """The crawling robot: an octagon-origami body of arc length ``L`` on two legs.
+
+    Fields use the paper's notation ("Modeling of Crawling Locomotion", Fig. 4A);
+    suffix ``_f`` is the front leg (paper superscript ``f``), ``_r`` the rear leg.
+    The paper gives no leg dimensions; the defaults lie inside its envelope (height
+    <= 85 mm, length <= 110 mm, Fig. 5) and are listed in MODEL.md.
+
+    Attributes:
+        h_f, h_r: leg height ``h`` (m), along the leg axis; default 20 mm.
+        H_f, H_r: foot height ``H`` (m), along the leg axis; default 15 mm.
+        b_f, b_r: foot half-length ``b`` (m), across the leg axis; default 12 mm.
+        r_f, r_r: rolling radius ``r`` of the foot's rounded toe (m); default 5 mm.
+        L: arc length of the octagon-origami body (m); default 70 mm.
+        mass: robot mass ``m`` (kg); paper: 0.1 kg.
+        mu_toe_f, mu_toe_r: friction coefficient of the toe of the front / rear foot
+            (the surface that touches the ground while that foot slides forward).
+        mu_sole_f, mu_sole_r: friction coefficient of the sole (pelma) of the front /
+            rear foot (the surface that touches the ground while that foot anchors).
+            Defaults 0.2 (toe) and 0.5 (sole), inside the paper's {0.1, ..., 0.5}.
+    """
+
+    h_f: Array = _f32(0.020)
+    H_f: Array = _f32(0.015)
+    b_f: Array = _f32(0.012)
+    r_f: Array = _f32(0.005)
+    h_r: Array = _f32(0.020)
+    H_r: Array = _f32(0.015)
+    b_r: Array = _f32(0.012)
+    r_r: Array = _f32(0.005)
+    L: Array = _f32(0.070)
+    mass: Array = _f32(0.1)
+    mu_toe_f: Array = _f32(0.2)
+    mu_sole_f: Array = _f32(0.5)
+    mu_toe_r: Array = _f32(0.2)
+    mu_sole_r: Array = _f32(0.5)
+
+    def astype(self, dtype) -> CrawlDesign:
+        """The same design with every continuous leaf cast to ``dtype``."""
+        return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), self)
+
+    def replace(self, **changes) -> CrawlDesign:
+        """A copy with some fields changed (``dataclasses.replace``)."""
+        return dataclasses.replace(self, **changes)
+
+    def validate(self) -> CrawlDesign:
+        """Check the design outside ``jit``; return ``self`` or raise ``ValueError``.
+
+        Works on a single design or a batch (leading axes on every leaf). Lengths and
+        the mass must be > 0 and finite, friction coefficients within ``MU_RANGE``
+        (exclusive of 0). The envelope (Fig. 5) depends on the actuation range and is
+        checked by :func:`ojax.crawl_envelope`, not here.
+        """
+        for f in dataclasses.fields(self):
+            try:
+                v = np.asarray(getattr(self, f.name), dtype=np.float64)
+            except TypeError as e:  # tracers
+                raise ValueError(
+                    f"{f.name}: validate() runs outside jit on concrete values ({e})"
+                ) from None
+            if not np.all(np.isfinite(v)):
+                raise ValueError(f"{f.name} must be finite, got {v}")
+            if f.name in _CRAWL_LENGTHS or f.name == "mass":
+                if np.any(v <= 0):
+                    raise ValueError(f"{f.name} must be > 0 (valid range (0, inf)), got {v}")
+            elif np.any(v <= MU_RANGE[0]) or np.any(v > MU_RANGE[1]):
+                raise ValueError(
+                    f"{f.name} must lie in ({MU_RANGE[0]}, {MU_RANGE[1]}] (friction coefficient), "
+                    f"got {v}"
+                )
+        return self
+
+
+jax.tree_util.register_dataclass(
+    CrawlDesign,
+    data_fields=[f.name for f in dataclasses.fields(CrawlDesign)],
+    meta_fields=[],
+)
