@@ -4,6 +4,26 @@ Public surface. Every function is pure, jit- and vmap-compatible, SI units insid
 """
 
 from ojax.design import ArmDesign, CrawlDesign, Fluid, derive_theta_int
+from ojax.crawl import (
+    BodyState,
+    HalfCycle,
+    LegEquivalent,
+    body_state,
+    chord_length,
+    crawl_envelope,
+    half_cycle_displacement,
+    leg_equivalent,
+)
+from ojax.crawl_dynamics import (
+    CrawlCycle,
+    CrawlObjectives,
+    GroundReaction,
+    actuation_profile,
+    crawl_cycle,
+    crawl_objectives,
+    ground_reaction_forces,
+)
+from ojax.rootfind import RootResult, bracketed_root
 from ojax.hydro import paddle_normal, projected_area, thrust
 from ojax.kinematics import (
     ArmJoints,

@@ -243,11 +243,11 @@ class CrawlDesign:
     <= 85 mm, length <= 110 mm, Fig. 5) and are listed in MODEL.md.
 
     Attributes:
-        h_f, h_r: leg height ``h`` (m), along the leg axis; default 20 mm.
-        H_f, H_r: foot height ``H`` (m), along the leg axis; default 15 mm.
+        h_f, h_r: leg height ``h`` (m), along the leg axis; default 15 mm.
+        H_f, H_r: foot height ``H`` (m), along the leg axis; default 12 mm.
         b_f, b_r: foot half-length ``b`` (m), across the leg axis; default 12 mm.
         r_f, r_r: rolling radius ``r`` of the foot's rounded toe (m); default 5 mm.
-        L: arc length of the octagon-origami body (m); default 70 mm.
+        L: arc length of the octagon-origami body (m); default 60 mm.
         mass: robot mass ``m`` (kg); paper: 0.1 kg.
         mu_toe_f, mu_toe_r: friction coefficient of the toe of the front / rear foot
             (the surface that touches the ground while that foot slides forward).
@@ -256,15 +256,15 @@ class CrawlDesign:
             Defaults 0.2 (toe) and 0.5 (sole), inside the paper's {0.1, ..., 0.5}.
     """
 
-    h_f: Array = _f32(0.020)
-    H_f: Array = _f32(0.015)
+    h_f: Array = _f32(0.015)
+    H_f: Array = _f32(0.012)
     b_f: Array = _f32(0.012)
     r_f: Array = _f32(0.005)
-    h_r: Array = _f32(0.020)
-    H_r: Array = _f32(0.015)
+    h_r: Array = _f32(0.015)
+    H_r: Array = _f32(0.012)
     b_r: Array = _f32(0.012)
     r_r: Array = _f32(0.005)
-    L: Array = _f32(0.070)
+    L: Array = _f32(0.060)
     mass: Array = _f32(0.1)
     mu_toe_f: Array = _f32(0.2)
     mu_sole_f: Array = _f32(0.5)
