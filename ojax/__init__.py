@@ -3,7 +3,6 @@
 Public surface. Every function is pure, jit- and vmap-compatible, SI units inside.
 """
 
-from ojax.design import ArmDesign, CrawlDesign, Fluid, derive_theta_int
 from ojax.crawl import (
     BodyState,
     HalfCycle,
@@ -23,7 +22,7 @@ from ojax.crawl_dynamics import (
     crawl_objectives,
     ground_reaction_forces,
 )
-from ojax.rootfind import RootResult, bracketed_root
+from ojax.design import ArmDesign, CrawlDesign, Fluid, derive_theta_int
 from ojax.hydro import paddle_normal, projected_area, thrust
 from ojax.kinematics import (
     ArmJoints,
@@ -35,6 +34,7 @@ from ojax.kinematics import (
     fk_from_dh_table,
 )
 from ojax.kresling import circumradius, tower_feasible, tower_height, tower_height_squared
+from ojax.rootfind import RootResult, bracketed_root
 from ojax.workspace import Workspace, joint_axes, workspace
 
 __version__ = "0.1.0"

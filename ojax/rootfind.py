@@ -18,8 +18,9 @@ cost of one extra evaluation of ``f``. Where the root did not converge the tange
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import partial
-from typing import Callable, NamedTuple
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
