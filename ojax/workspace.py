@@ -1,8 +1,13 @@
 """The joint-space grid of the arm, evaluated in one jit-compiled batch.
 
 The grid is a tensor product: joint i takes ``n`` values, so cos/sin/H of each joint are
-computed on n points only and Eq. 21 is evaluated as a broadcast of three (n,)-vectors
-to (n, n, n); XLA fuses this into one pass that writes each output once.
+computed on n points only (3n transcendental evaluations instead of 9n^3). Every output of
+Eq. 21 is then *bilinear* in a per-(joint 0, joint 1) coefficient and a per-joint-2 basis,
+e.g. ``x = (-c0 s1) d2 + s0 (d1 - a/2) * 1``, so each n^3 output is one small matrix
+product (n^2, 2K) @ (2K, Kn) with K output components, written straight into the
+(n^3, K) layout. A matmul is also a fusion boundary: XLA cannot re-inline the
+trigonometry into the n^3 loops, which an elementwise broadcast formulation suffers from
+(it re-evaluated cos/sin per output element, 10x slower on CPU).
 """
 
 from __future__ import annotations
@@ -14,9 +19,10 @@ import jax
 import jax.numpy as jnp
 
 from ojax.design import ArmDesign, Array
-from ojax.hydro import NORMAL_AXIS, SWIM_AXIS
-from ojax.kinematics import arm_joints
-from ojax.kresling import tower_feasible
+from ojax.kresling import tower_feasible, tower_height
+
+#: Matmuls of the grid expansion run in full float32/float64 (no TF32/bf16 passes on GPU).
+_PRECISION = jax.lax.Precision.HIGHEST
 
 
 class Workspace(NamedTuple):
@@ -64,42 +70,59 @@ def workspace(design: ArmDesign, n: int) -> Workspace:
     """
     if n < 2:
         raise ValueError(f"n (points per joint) must be >= 2, got {n}")
-    axes = joint_axes(design, n)  # (3, n)
-    j = arm_joints(axes.T, design)  # (n, 3) per joint, each column one joint
-    c, s = jnp.cos(j.theta_t), jnp.sin(j.theta_t)
-    feas = tower_feasible(j.theta_t, design)  # (n, 3)
-
-    def ax(v, i):  # put a per-joint (n,) vector on broadcast axis i of (n, n, n)
-        shape = [1, 1, 1]
-        shape[i] = n
-        return v[:, i].reshape(shape)
-
-    c0, c1, c2 = ax(c, 0), ax(c, 1), ax(c, 2)
-    s0, s1, s2 = ax(s, 0), ax(s, 1), ax(s, 2)
-    d0, d1, d2 = ax(j.d, 0), ax(j.d, 1), ax(j.d, 2)
+    axes = joint_axes(design, n)  # (3, n): one row per joint
+    theta_t = design.theta_int + axes  # Eq. 20
+    offs = jnp.stack(jnp.broadcast_arrays(design.L_s, design.L_s, design.L_p))
+    d = tower_height(theta_t, design) + offs.astype(theta_t.dtype)[:, None]  # Eq. 18, 20
+    feas = tower_feasible(theta_t, design).astype(theta_t.dtype)  # (3, n) in {0, 1}
+    c, s = jnp.cos(theta_t), jnp.sin(theta_t)
     half_a = 0.5 * design.a
-    # Eq. 21, translation column
-    d2s1 = d2 * s1
-    px = -c0 * d2s1 + s0 * (d1 - half_a)
-    py = -s0 * d2s1 - c0 * (d1 - half_a)
-    pz = d2 * c1 + (d0 - half_a)
-    # Eq. 21, first column = paddle normal x_end
-    c1c2 = c1 * c2
-    nx = c0 * c1c2 - s0 * s2
-    ny = s0 * c1c2 + c0 * s2
-    nz = s1 * c2
-    assert NORMAL_AXIS == 0 and SWIM_AXIS == 1
-    shape = (n, n, n)
-    position = jnp.stack([jnp.broadcast_to(v, shape) for v in (px, py, pz)], -1)
-    normal = jnp.stack([jnp.broadcast_to(v, shape) for v in (nx, ny, nz)], -1)
-    area = design.plate_area * jnp.abs(jnp.broadcast_to(ny, shape))
-    q = jnp.stack([jnp.broadcast_to(ax(axes.T, i), shape) for i in range(3)], -1)
-    feasible = ax(feas, 0) & ax(feas, 1) & ax(feas, 2)
+    one = jnp.ones_like(axes[2])
+
+    def plane(*terms):  # per-(i, j) coefficients -> (n^2, len(terms))
+        return jnp.stack([jnp.broadcast_to(t, (n, n)) for t in terms], -1).reshape(n * n, -1)
+
+    def expand(coef, basis):
+        """out[(i, j, k), m] = sum_r coef[(i, j), m*R + r] * basis[k, r]  ->  (n^3, M)."""
+        R = basis.shape[-1]
+        M = coef.shape[-1] // R
+        eye = jnp.eye(M, dtype=basis.dtype)
+        block = jnp.einsum("kr,md->mrkd", basis, eye).reshape(M * R, n * M)
+        return jnp.dot(coef, block, precision=_PRECISION).reshape(n**3, M)
+
+    c0, s0, d0, f0, a0 = (
+        c[0][:, None],
+        s[0][:, None],
+        d[0][:, None],
+        feas[0][:, None],
+        axes[0][:, None],
+    )
+    c1, s1, d1, f1, a1 = (
+        c[1][None, :],
+        s[1][None, :],
+        d[1][None, :],
+        feas[1][None, :],
+        axes[1][None, :],
+    )
+    zero = jnp.zeros_like(c0 * c1)
+    # Eq. 21, translation column: basis (d_2, 1)
+    position = expand(
+        plane(-c0 * s1, s0 * (d1 - half_a), -s0 * s1, -c0 * (d1 - half_a), c1, d0 - half_a),
+        jnp.stack([d[2], one], -1),
+    )
+    # Eq. 21, first column = paddle normal x_end: basis (cos theta_2^t, sin theta_2^t)
+    cs2 = jnp.stack([c[2], s[2]], -1)
+    normal = expand(plane(c0 * c1, -s0, s0 * c1, c0, s1, zero), cs2)
+    # A_p = plate_area |n_y| (its own product, so no strided read of ``normal``)
+    area = design.plate_area * jnp.abs(expand(plane(s0 * c1, c0), cs2)[:, 0])
+    # K = 2 on purpose: XLA rewrites K = 1 products as broadcasts and re-fuses Eq. 18.
+    feasible = expand(plane(f0 * f1, zero), jnp.stack([feas[2], one], -1))[:, 0] > 0.5
+    q = expand(plane(a0, zero, a1, zero, zero, one[0] + zero), jnp.stack([one, axes[2]], -1))
     return Workspace(
-        q=q.reshape(-1, 3),
-        position=position.reshape(-1, 3),
-        normal=normal.reshape(-1, 3),
-        area=area.reshape(-1),
-        feasible=jnp.broadcast_to(feasible, shape).reshape(-1),
+        q=q,
+        position=position,
+        normal=normal,
+        area=area,
+        feasible=feasible,
         axes=axes,
     )

@@ -339,3 +339,20 @@ def test_valid_default_and_batch_validate():
     ojax.Fluid().validate()
     with pytest.raises(ValueError, match="rho"):
         ojax.Fluid(rho=-1.0).validate()
+
+
+@settings(max_examples=8, deadline=None)
+@given(n=st.integers(2, 7), seed=st.integers(0, 1000))
+def test_workspace_random_designs_match_fk(n, seed):
+    d = _random_designs(1, seed)[0]
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform(0.0, 0.4, 3)
+    d = dataclasses.replace(
+        d, q_min=jnp.asarray(lo), q_max=jnp.asarray(lo + rng.uniform(0.1, 0.8, 3))
+    )
+    ws = ojax.workspace(d.validate(), n)
+    T = ojax.arm_fk(ws.q, d)
+    np.testing.assert_allclose(ws.position, T[:, :3, 3], atol=1e-15)
+    np.testing.assert_allclose(ws.normal, T[:, :3, 0], atol=1e-15)
+    np.testing.assert_allclose(ws.area, ojax.projected_area(ws.q, d), atol=1e-18)
+    np.testing.assert_allclose(ws.axes, np.linspace(d.q_min, d.q_max, n).T, rtol=1e-15, atol=1e-15)
