@@ -3,6 +3,7 @@
 Public surface. Every function is pure, jit- and vmap-compatible, SI units inside.
 """
 
+from ojax.codesign import DesignGradient, DesignLoopResult, design_gradient, improve_design
 from ojax.crawl import (
     BodyState,
     HalfCycle,
@@ -35,6 +36,28 @@ from ojax.kinematics import (
 )
 from ojax.kresling import circumradius, tower_feasible, tower_height, tower_height_squared
 from ojax.rootfind import RootResult, bracketed_root
+from ojax.swim_dynamics import (
+    CycleMetrics,
+    PaddleState,
+    cycle_metrics,
+    paddle_force,
+    paddle_state,
+    polyline_metrics,
+)
+from ojax.trajectory import JointTrajectory, fourier_basis, time_grid
+from ojax.trajectory import evaluate as evaluate_trajectory
+from ojax.trajectory import fit as fit_trajectory
+from ojax.trajectory import from_path as trajectory_from_path
+from ojax.trajectory import random_coef as random_trajectory
+from ojax.trajopt import (
+    Pin,
+    TrajOptConfig,
+    TrajOptResult,
+    make_pin,
+    optimize_gait,
+    optimize_gait_batch,
+)
+from ojax.trajopt import make_config as trajopt_config
 from ojax.workspace import Workspace, joint_axes, workspace
 
 __version__ = "0.1.0"
