@@ -19,6 +19,7 @@ from pathlib import Path
 #: Command modules, in the order ``ojax reproduce`` runs them.
 COMMAND_MODULES = [
     "ojax.commands.workspace",
+    "ojax.commands.bench",
 ]
 
 
