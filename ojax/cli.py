@@ -20,6 +20,8 @@ from pathlib import Path
 COMMAND_MODULES = [
     "ojax.commands.workspace",
     "ojax.commands.bench",
+    "ojax.commands.crawl",
+    "ojax.commands.sweep",
 ]
 
 

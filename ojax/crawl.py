@@ -146,8 +146,41 @@ def beta_residual(beta, theta, design: CrawlDesign):
     return a * jnp.sin(beta) - (ef.m - er.m)
 
 
-def _residual_flat(beta, theta, design):
-    return beta_residual(beta, theta, design)
+def beta_coefficients(theta, design: CrawlDesign):
+    """Coefficients ``(P, Q)`` with ``beta_residual = P sin(beta) + Q cos(beta)`` (m).
+
+    Expanding ``cos(theta -+ beta)`` and ``sin(theta -+ beta)`` in Eqs. 8, 10 and 12
+    (with Eq. 14) and writing ``A = h + H + r``, ``B = b - r`` for each leg:
+
+    ``P = a - (A_f + A_r) sin(theta) - (B_f + B_r) cos(theta)``,
+    ``Q = (A_r - A_f) cos(theta) - (B_r - B_f) sin(theta)``.
+
+    So the residual needs one ``sin``/``cos`` pair per iteration, and on
+    ``(-pi/2, pi/2)`` it has exactly one root where ``P != 0`` (MODEL.md).
+    """
+    d = design
+    s, c = jnp.sin(theta), jnp.cos(theta)
+    A_f, B_f = d.h_f + d.H_f + d.r_f, d.b_f - d.r_f
+    A_r, B_r = d.h_r + d.H_r + d.r_r, d.b_r - d.r_r
+    a = chord_length(theta, d.L)
+    P = a - (A_f + A_r) * s - (B_f + B_r) * c
+    Q = (A_r - A_f) * c - (B_r - B_f) * s
+    return P, Q
+
+
+def beta_closed_form(theta, design: CrawlDesign):
+    """The root of Eq. 12 in ``(-pi/2, pi/2)`` in closed form, ``arctan(-Q / P)`` (rad).
+
+    A cross-check of the iterative solve of :func:`body_state` (see
+    :func:`beta_coefficients`); undefined where ``P = 0`` (the chord equals the legs'
+    combined horizontal reach), where it returns ``+-pi/2``.
+    """
+    P, Q = beta_coefficients(theta, design)
+    return jnp.arctan2(-Q * jnp.sign(P), jnp.abs(P))
+
+
+def _residual_flat(beta, P, Q):
+    return P * jnp.sin(beta) + Q * jnp.cos(beta)
 
 
 def beta_bracket(theta):
@@ -162,7 +195,8 @@ def _body_state_scalar(theta, design, beta0, max_iter):
     valid = (lo < hi) & jnp.isfinite(theta)
     lo_ = jnp.where(valid, lo, -0.1)
     hi_ = jnp.where(valid, hi, 0.1)
-    root = bracketed_root(_residual_flat, lo_, hi_, (theta, design), x0=beta0, max_iter=max_iter)
+    P, Q = beta_coefficients(theta, design)
+    root = bracketed_root(_residual_flat, lo_, hi_, (P, Q), x0=beta0, max_iter=max_iter)
     beta = root.x
     alpha_f, alpha_r, ef, er = _legs(beta, theta, design)
     return BodyState(
@@ -220,6 +254,32 @@ def body_state(theta, design: CrawlDesign, *, beta0=None, max_iter: int = 40) ->
     fn = jax.vmap(lambda t, dd, b0: _body_state_scalar(t, dd, b0, max_iter))
     out = fn(theta.reshape(-1), flat_design, beta0.astype(dtype).reshape(-1))
     return BodyState(*(x.reshape(shape) for x in out))
+
+
+def body_path(theta, design: CrawlDesign, *, max_iter: int = 40) -> BodyState:
+    """Body states along a path of angles ``theta`` (K,), each root warm-started from
+    the previous one (``lax.scan``), so the path follows one continuous branch of Eq. 12.
+
+    Arguments:
+        theta: (K,) body angles (rad).
+        design: :class:`ojax.CrawlDesign` with scalar leaves.
+        max_iter: iteration bound of each root solve.
+
+    Returns:
+        :class:`BodyState` with fields of shape (K,).
+    """
+    theta = jnp.asarray(theta)
+    dtype = jnp.result_type(theta, *jax.tree_util.tree_leaves(design))
+    if not jnp.issubdtype(dtype, jnp.floating):
+        dtype = jnp.float32
+    design = design.astype(dtype)
+
+    def step(beta_prev, th):
+        st = _body_state_scalar(th, design, beta_prev, max_iter)
+        return jnp.where(st.converged, st.beta, beta_prev), st
+
+    _, states = jax.lax.scan(step, jnp.zeros((), dtype), theta.astype(dtype))
+    return states
 
 
 class CogOffsets(NamedTuple):

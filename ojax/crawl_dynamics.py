@@ -16,7 +16,14 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from ojax.crawl import MAX_HEIGHT, MAX_LENGTH, body_state, cog_offsets, crawl_envelope
+from ojax.crawl import (
+    MAX_HEIGHT,
+    MAX_LENGTH,
+    BodyState,
+    body_path,
+    cog_offsets,
+    crawl_envelope,
+)
 from ojax.design import MU_RANGE, CrawlDesign
 
 #: Gravitational acceleration used by the paper (m/s^2).
@@ -204,7 +211,17 @@ def crawl_cycle(
     theta = jnp.asarray(theta)
     d = design.astype(jnp.result_type(theta, *jax.tree_util.tree_leaves(design)))
     theta = theta.astype(d.L.dtype)
-    st = body_state(theta, d)
+    st = body_path(theta, d)
+    return _cycle(st, dT, d, g, tau, mirror_rear)
+
+
+#: Largest change of beta between consecutive samples of a feasible cycle (rad): a
+#: larger jump means the root left the branch it was following (MODEL.md).
+MAX_BETA_STEP = 0.25
+
+
+def _cycle(st: BodyState, dT, d: CrawlDesign, g, tau, mirror_rear) -> CrawlCycle:
+    theta = st.theta
     co = cog_offsets(st, d, mirror_rear)
     nxt = jnp.roll(theta, -1)
     phase = jnp.where(nxt >= theta, 0, 1).astype(jnp.int32)
@@ -230,7 +247,8 @@ def crawl_cycle(
     height = jnp.max(env.height)
     length = jnp.max(env.length)
     contact = jnp.all(gr.F_front > 0) & jnp.all(gr.F_rear > 0)
-    converged = jnp.all(st.converged)
+    continuous = jnp.all(jnp.abs(jnp.roll(st.beta, -1) - st.beta) <= MAX_BETA_STEP)
+    converged = jnp.all(st.converged) & continuous
     feasible = (
         converged
         & contact
@@ -291,6 +309,7 @@ def crawl_objectives(
     *,
     tau=0.02,
     mirror_rear: bool = False,
+    max_iter: int = 40,
 ) -> CrawlObjectives:
     """Stride and sway of a design under the cosine actuation theta0 -> theta1 -> theta0.
 
@@ -302,12 +321,18 @@ def crawl_objectives(
         n_half: samples per half cycle (static).
         period: cycle period (s); default 1 s (MODEL.md).
         tau, mirror_rear: see :func:`crawl_cycle`.
+        max_iter: iteration bound of each beta solve.
 
     Returns:
         :class:`CrawlObjectives`.
     """
     theta = actuation_profile(theta0, theta1, n_half)
-    c = crawl_cycle(theta, period / (2 * n_half), design, tau=tau, mirror_rear=mirror_rear)
+    d = design.astype(jnp.result_type(theta, *jax.tree_util.tree_leaves(design)))
+    # The profile is symmetric: solve the n_half + 1 distinct states once, then mirror.
+    half = body_path(theta[: n_half + 1].astype(d.L.dtype), d, max_iter=max_iter)
+    idx = jnp.concatenate([jnp.arange(n_half + 1), jnp.arange(n_half - 1, 0, -1)])
+    st = jax.tree_util.tree_map(lambda x: x[idx], half)
+    c = _cycle(st, period / (2 * n_half), d, G, tau, mirror_rear)
     f = c.feasible
 
     def z(v):

@@ -1,0 +1,241 @@
+"""``ojax sweep <model>``: batched design sweeps; ``ojax sweep crawl`` is the crawl sweep.
+
+Extension hook: another model adds its sweep with :func:`register_sweep` at import time,
+from a command module listed in ``ojax.cli.COMMAND_MODULES`` (the CLI imports every
+command module before it builds the parsers), e.g.::
+
+    from ojax.commands.sweep import register_sweep
+
+    def _configure(p):                      # p: the argparse parser of "ojax sweep arm"
+        p.add_argument("--n-designs", type=int, default=1_000_000)
+        p.set_defaults(func=_run_arm_sweep)  # func(args) -> exit code
+
+    register_sweep("arm", _configure, help="arm design sweep")
+
+    def register(subparsers):               # this module's own top-level command: none
+        pass
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from ojax.cli import write_json_atomic
+
+#: name -> (configure(parser), help); filled by :func:`register_sweep`.
+_SWEEPS: dict[str, tuple[Callable, str]] = {}
+
+
+def register_sweep(name: str, configure: Callable, help: str = "") -> None:  # noqa: A002
+    """Add ``ojax sweep <name>``: ``configure(parser)`` adds arguments and ``func``."""
+    if name in _SWEEPS:
+        raise ValueError(f"sweep {name!r} is already registered")
+    _SWEEPS[name] = (configure, help)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(float(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
+    return v
+
+
+def run_crawl_experiment(
+    out: Path,
+    *,
+    n_designs: int = 1_000_000,
+    chunk: int = 65536,
+    seed: int = 0,
+    theta0: float = 0.1,
+    theta1: float = 0.5,
+    n_half: int = 8,
+    period: float = 1.0,
+    top_k: int = 10,
+    refine_k: int = 4,
+    refine_steps: int = 100,
+    progress: bool = True,
+) -> dict:
+    """Crawl sweep + Pareto plot + best-design table + friction finding + refinement.
+
+    Writes ``crawl_sweep.npz`` (designs, objectives, Pareto mask), ``crawl_sweep.json``
+    (counts, timings, table, finding, refinement), ``crawl_pareto.png`` and
+    ``crawl_refine.png`` into ``out`` (atomically). Returns the JSON metrics.
+    """
+    import jax
+
+    from ojax.crawl_plots import plot_pareto, plot_refinement
+    from ojax.crawl_refine import refine_designs
+    from ojax.crawl_sweep import (
+        FIELDS,
+        SWEEP_HI,
+        SWEEP_LO,
+        best_designs,
+        friction_finding,
+        run_crawl_sweep,
+    )
+    from ojax.sweep import save_npz_atomic
+
+    out = Path(out)
+    t0 = time.perf_counter()
+    r = run_crawl_sweep(
+        n_designs,
+        chunk=chunk,
+        seed=seed,
+        theta0=theta0,
+        theta1=theta1,
+        n_half=n_half,
+        period=period,
+        progress=progress,
+    )
+    obj = r.objectives
+    arrays = {f"design_{f}": np.asarray(getattr(r.designs, f)) for f in FIELDS}
+    arrays.update({f"obj_{k}": np.asarray(v) for k, v in obj._asdict().items()})
+    arrays["pareto"] = r.pareto
+    save_npz_atomic(out / "crawl_sweep.npz", **arrays)
+    plot_pareto(obj.stride, obj.sway, obj.feasible, r.pareto, out / "crawl_pareto.png")
+    table = best_designs(r, top_k)
+    finding = friction_finding(r)
+
+    refinement = None
+    if refine_k > 0 and r.n_feasible > 0:
+        idx = np.array([row["index"] for row in table[:refine_k]])
+        start = jax.tree_util.tree_map(lambda x: np.asarray(x)[idx], r.designs)
+        ref = refine_designs(
+            start,
+            SWEEP_LO,
+            SWEEP_HI,
+            steps=refine_steps,
+            theta0=theta0,
+            theta1=theta1,
+            n_half=n_half,
+            period=period,
+        )
+        plot_refinement(ref.history, out / "crawl_refine.png")
+        refinement = {
+            "steps": refine_steps,
+            "stride0_mm": (ref.stride0 * 1e3).tolist(),
+            "stride_mm": (ref.stride * 1e3).tolist(),
+            "feasible": ref.feasible.tolist(),
+            "improved": bool(
+                np.all(ref.stride >= ref.stride0) and np.any(ref.stride > ref.stride0)
+            ),
+            "designs": [
+                {f: float(np.asarray(getattr(ref.designs, f))[k]) for f in FIELDS}
+                for k in range(len(idx))
+            ],
+        }
+    metrics = {
+        "n_designs": r.n,
+        "n_feasible": r.n_feasible,
+        "n_infeasible": r.n - r.n_feasible,
+        "n_pareto": int(r.pareto.sum()),
+        "n_devices": r.n_devices,
+        "chunk": r.chunk,
+        "compile_s": r.compile_s,
+        "sweep_s": r.run_s,
+        "designs_per_s": r.n / r.run_s,
+        "actuation": {"theta0": theta0, "theta1": theta1, "n_half": n_half, "period": period},
+        "best": table,
+        "friction_finding": finding,
+        "refinement": refinement,
+        "total_s": time.perf_counter() - t0,
+        "backend": jax.default_backend(),
+    }
+    write_json_atomic(out / "crawl_sweep.json", metrics)
+    _print_summary(metrics)
+    return metrics
+
+
+def _print_summary(m: dict) -> None:
+    print(
+        f"crawl sweep: {m['n_designs']} designs on {m['n_devices']} device(s), "
+        f"{m['n_feasible']} feasible, {m['n_infeasible']} infeasible (masked), "
+        f"{m['n_pareto']} on the Pareto front; compile {m['compile_s']:.2f} s, "
+        f"sweep {m['sweep_s']:.2f} s ({m['designs_per_s']:.3g} designs/s)"
+    )
+    cols = ["h_f", "H_f", "b_f", "r_f", "h_r", "H_r", "b_r", "r_r", "L"]
+    print("best designs (lengths in mm):")
+    print("  " + " ".join(f"{c:>6}" for c in cols) + "  mu_tf  mu_sf  mu_tr  mu_sr  stride   sway")
+    for row in m["best"]:
+        print(
+            "  "
+            + " ".join(f"{row[c] * 1e3:6.1f}" for c in cols)
+            + "".join(f" {row[c]:6.3f}" for c in ("mu_toe_f", "mu_sole_f", "mu_toe_r", "mu_sole_r"))
+            + f" {row['stride'] * 1e3:6.2f} {row['sway'] * 1e3:6.2f}"
+        )
+    f = m["friction_finding"]
+    if f.get("n_top"):
+        t = f["top"]
+        print(
+            f"friction: among the top {f['n_top']} designs, sole_f > toe_r in "
+            f"{t['frac_sole_f_gt_toe_r']:.0%}, sole_r > toe_f in {t['frac_sole_r_gt_toe_f']:.0%}, "
+            f"sole_f > toe_f in {t['frac_sole_f_gt_toe_f']:.0%}, sole_r > toe_r in "
+            f"{t['frac_sole_r_gt_toe_r']:.0%} (uniform prior: 50%)"
+        )
+    if m["refinement"]:
+        ref = m["refinement"]
+        print(
+            "refinement (mm): "
+            + ", ".join(
+                f"{a:.2f} -> {b:.2f}"
+                for a, b in zip(ref["stride0_mm"], ref["stride_mm"], strict=True)
+            )
+        )
+
+
+def _configure_crawl(p) -> None:
+    p.add_argument(
+        "--n-designs",
+        type=_positive_int,
+        default=1_000_000,
+        help="number of random designs (default 1e6)",
+    )
+    p.add_argument("--chunk", type=_positive_int, default=65536, help="designs per chunk")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the design sample")
+    p.add_argument("--out", default="results/sweep_crawl", help="output folder")
+    p.add_argument("--theta0", type=float, default=0.1, help="least bent body angle (rad)")
+    p.add_argument("--theta1", type=float, default=0.5, help="most bent body angle (rad)")
+    p.add_argument("--n-half", type=_positive_int, default=8, help="samples per half cycle")
+    p.add_argument("--period", type=float, default=1.0, help="cycle period (s)")
+    p.add_argument("--top-k", type=_positive_int, default=10, help="rows of the best-design table")
+    p.add_argument("--refine-k", type=int, default=4, help="best designs to refine (0: none)")
+    p.add_argument("--refine-steps", type=int, default=100, help="Adam steps of the refinement")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    def run(args) -> int:
+        run_crawl_experiment(
+            Path(args.out),
+            n_designs=args.n_designs,
+            chunk=args.chunk,
+            seed=args.seed,
+            theta0=args.theta0,
+            theta1=args.theta1,
+            n_half=args.n_half,
+            period=args.period,
+            top_k=args.top_k,
+            refine_k=args.refine_k,
+            refine_steps=args.refine_steps,
+            progress=not args.no_progress,
+        )
+        return 0
+
+    p.set_defaults(func=run)
+
+
+register_sweep("crawl", _configure_crawl, help="crawl design sweep (stride vs sway)")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sweep", help="batched design sweeps: " + ", ".join(sorted(_SWEEPS)))
+    models = p.add_subparsers(dest="model", metavar="MODEL", parser_class=type(p))
+    models.required = True
+    for name, (configure, help_) in sorted(_SWEEPS.items()):
+        configure(models.add_parser(name, help=help_))

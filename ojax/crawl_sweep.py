@@ -1,0 +1,197 @@
+"""The crawl design sweep: random designs in a box, objectives by :func:`crawl_objectives`,
+run through the generic chunked/sharded driver :func:`ojax.sweep.sweep`.
+
+Objectives: stride per cycle (maximize) and vertical sway (minimize), under the envelope
+(Fig. 5) and the model's own feasibility (beta converged, both feet in contact);
+infeasible designs are masked and counted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+from typing import NamedTuple
+
+import jax
+import numpy as np
+
+from ojax.crawl_dynamics import CrawlObjectives, crawl_objectives
+from ojax.design import CrawlDesign
+from ojax.sweep import pareto_mask, sweep, uniform_batch
+
+_MM = 1e-3
+#: Lower corner of the sweep box (SI). Mass fixed at the paper's 0.1 kg; friction
+#: coefficients span the paper's {0.1, ..., 0.5}.
+SWEEP_LO = CrawlDesign(
+    *(
+        np.float32(v)
+        for v in (5 * _MM, 5 * _MM, 4 * _MM, 1 * _MM) * 2 + (30 * _MM, 0.1) + (0.1,) * 4
+    )
+)
+#: Upper corner of the sweep box (SI).
+SWEEP_HI = CrawlDesign(
+    *(
+        np.float32(v)
+        for v in (30 * _MM, 25 * _MM, 20 * _MM, 8 * _MM) * 2 + (100 * _MM, 0.1) + (0.5,) * 4
+    )
+)
+
+#: Design fields in table order.
+FIELDS = tuple(f.name for f in dataclasses.fields(CrawlDesign))
+
+
+class CrawlSweep(NamedTuple):
+    """Result of :func:`run_crawl_sweep` (NumPy arrays of leading size N).
+
+    Attributes:
+        designs: :class:`ojax.CrawlDesign` of (N,) arrays.
+        objectives: :class:`ojax.CrawlObjectives` of (N,) arrays (0 where infeasible).
+        pareto: (N,) bool, the stride/sway Pareto front among feasible designs.
+        n: designs evaluated.
+        n_feasible: feasible designs.
+        n_devices, chunk, compile_s, run_s: see :class:`ojax.sweep.SweepResult`.
+    """
+
+    designs: CrawlDesign
+    objectives: CrawlObjectives
+    pareto: np.ndarray
+    n: int
+    n_feasible: int
+    n_devices: int
+    chunk: int
+    compile_s: float
+    run_s: float
+
+
+def run_crawl_sweep(
+    n_designs: int = 1_000_000,
+    *,
+    chunk: int = 65536,
+    seed: int = 0,
+    theta0: float = 0.1,
+    theta1: float = 0.5,
+    n_half: int = 8,
+    period: float = 1.0,
+    lo: CrawlDesign = SWEEP_LO,
+    hi: CrawlDesign = SWEEP_HI,
+    mesh=None,
+    progress: bool = True,
+) -> CrawlSweep:
+    """Sweep ``n_designs`` random designs (uniform in the box ``[lo, hi]``).
+
+    Arguments:
+        n_designs: number of designs (>= 1).
+        chunk: designs per jitted chunk.
+        seed: NumPy seed of the design sample.
+        theta0, theta1: actuation range (rad), ``0 <= theta0 < theta1 < pi/2``.
+        n_half: samples per half cycle.
+        period: cycle period (s).
+        lo, hi: the sweep box.
+        mesh: device mesh (default all devices).
+        progress: tqdm bar.
+
+    Returns:
+        :class:`CrawlSweep`.
+
+    Example:
+        >>> r = run_crawl_sweep(2000, chunk=1000, progress=False)
+        >>> r.n, 0 < r.n_feasible < r.n
+        (2000, True)
+    """
+    if not (0.0 <= theta0 < theta1 < np.pi / 2):
+        raise ValueError(
+            f"theta0, theta1 must satisfy 0 <= theta0 < theta1 < pi/2 rad, got {theta0}, {theta1}"
+        )
+    if n_half < 2:
+        raise ValueError(f"n_half must be >= 2 (valid range [2, inf)), got {n_half}")
+    if period <= 0:
+        raise ValueError(f"period must be > 0 s (valid range (0, inf)), got {period}")
+    designs = uniform_batch(lo, hi, n_designs, seed)
+    fn = partial(
+        crawl_objectives,
+        theta0=np.float32(theta0),
+        theta1=np.float32(theta1),
+        n_half=n_half,
+        period=np.float32(period),
+    )
+    res = sweep(fn, designs, chunk=chunk, mesh=mesh, progress=progress, desc="crawl sweep")
+    obj = res.outputs
+    pareto = pareto_mask(obj.stride, obj.sway, obj.feasible)
+    return CrawlSweep(
+        designs=designs,
+        objectives=obj,
+        pareto=pareto,
+        n=res.n,
+        n_feasible=int(np.sum(obj.feasible)),
+        n_devices=res.n_devices,
+        chunk=res.chunk,
+        compile_s=res.compile_s,
+        run_s=res.run_s,
+    )
+
+
+def design_row(designs: CrawlDesign, i: int) -> dict:
+    """Design ``i`` of a batch as a dict of floats (SI)."""
+    return {f: float(np.asarray(getattr(designs, f))[i]) for f in FIELDS}
+
+
+def best_designs(result: CrawlSweep, k: int = 10) -> list[dict]:
+    """The ``k`` feasible designs with the largest stride, as rows (SI) with objectives."""
+    obj = result.objectives
+    idx = np.flatnonzero(obj.feasible)
+    top = idx[np.argsort(-obj.stride[idx])[:k]]
+    rows = []
+    for i in top:
+        row = design_row(result.designs, int(i))
+        row.update(
+            index=int(i),
+            stride=float(obj.stride[i]),
+            sway=float(obj.sway[i]),
+            height=float(obj.height[i]),
+            length=float(obj.length[i]),
+            hold_min=float(obj.hold_min[i]),
+            pareto=bool(result.pareto[i]),
+        )
+        rows.append(row)
+    return rows
+
+
+def friction_finding(result: CrawlSweep, top_fraction: float = 0.01) -> dict:
+    """Does the sweep say that soles need more friction than toes?
+
+    Among the feasible designs with the top ``top_fraction`` of stride, the fraction
+    whose soles beat the opposite foot's toe (the pairing that decides which foot holds
+    in each phase: front sole vs rear toe in phase 0, rear sole vs front toe in phase 1),
+    and whose soles beat their own toe (the paper's statement), versus the same
+    fractions over all feasible designs (the uniform prior gives ~0.5).
+
+    Returns:
+        dict of fractions and the mean sole - toe differences.
+    """
+    obj = result.objectives
+    d = result.designs
+    feas = np.flatnonzero(obj.feasible)
+    if feas.size == 0:
+        return {"n_top": 0}
+    k = max(1, int(round(top_fraction * feas.size)))
+    top = feas[np.argsort(-obj.stride[feas])[:k]]
+
+    def stats(ix):
+        sf, tf = np.asarray(d.mu_sole_f)[ix], np.asarray(d.mu_toe_f)[ix]
+        sr, tr = np.asarray(d.mu_sole_r)[ix], np.asarray(d.mu_toe_r)[ix]
+        return {
+            "frac_sole_f_gt_toe_r": float(np.mean(sf > tr)),
+            "frac_sole_r_gt_toe_f": float(np.mean(sr > tf)),
+            "frac_both_cross": float(np.mean((sf > tr) & (sr > tf))),
+            "frac_sole_f_gt_toe_f": float(np.mean(sf > tf)),
+            "frac_sole_r_gt_toe_r": float(np.mean(sr > tr)),
+            "mean_sole_minus_toe_f": float(np.mean(sf - tf)),
+            "mean_sole_minus_toe_r": float(np.mean(sr - tr)),
+        }
+
+    return {"n_top": int(k), "top": stats(top), "all_feasible": stats(feas)}
+
+
+def as_numpy(tree):
+    """A pytree with every leaf as a NumPy array (for saving)."""
+    return jax.tree_util.tree_map(np.asarray, tree)
