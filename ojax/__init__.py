@@ -35,6 +35,17 @@ from ojax.kinematics import (
     fk_from_dh_table,
 )
 from ojax.kresling import circumradius, tower_feasible, tower_height, tower_height_squared
+from ojax.mjx import (  # MuJoCo MJX model: checks and rollouts, not gradients
+    ContactReport,
+    CrawlRollout,
+    SwimRollout,
+    check_contacts,
+    check_gait,
+    contact_node_mask,
+    crawl_rollout,
+    robot_mjcf,
+    swim_rollout,
+)
 from ojax.rootfind import RootResult, bracketed_root
 from ojax.swim_dynamics import (
     CycleMetrics,

@@ -1,0 +1,455 @@
+"""MJCF of the whole robot, generated from an ArmDesign and a CrawlDesign.
+
+World frame: x forward (crawling and swimming direction), y to the left, z up.
+
+* Body: the octagon-origami body of arc length ``L`` as ``N_SEG = 3`` capsules (a torso in
+  the middle and one end segment at each side). A bend of circumference angle ``theta``
+  (Eq. 13: chord ``a = L sin(theta) / theta``) is a polyline inscribed in the arc: the two
+  body hinges get ``2 theta / N_SEG`` each and the two leg hinges at the ends
+  ``theta / N_SEG`` each, so the end tangents turn by ``theta`` each (``2 theta`` in all),
+  as the arc's do. Positive ``theta`` arches the body upwards.
+* Legs (Fig. 4A): a leg capsule of length ``h`` perpendicular to the body end, a passive
+  ankle (hinge about y), and a foot whose toe (front) and sole (rear) are separate geoms
+  of radius ``r`` at ``+-(b - r)`` across and ``H`` below the ankle, each with its own
+  friction (``mu_toe_*``, ``mu_sole_*``); toe and sole are capsules across the foot
+  (along y, half-width ``FOOT_HALF_WIDTH``) so the robot stands on four lines. See MODEL.md ("MuJoCo MJX") for why the ankle.
+* Arms: two arms of three Kresling towers. Each tower is a hinge (twist ``q_i``, relative to
+  ``theta_int``) plus a slide (height change) along the same axis, coupled by a joint
+  equality ``s_i = P(q_i)``: a quartic least-squares fit of Eq. 18,
+  ``H(theta_int + q) - H(theta_int)``, over ``[q_min, q_max]`` (its maximum error is
+  returned by :func:`slide_coupling`). The frames follow the corrected DH table of
+  :func:`ojax.arm_dh_table`, so the paddle frame equals Eq. 21 (:func:`ojax.arm_fk`). The
+  left arm's base frame is (x up, y forward, z left); the right arm is its exact mirror
+  image through the x-z plane (same ``q`` gives the mirrored pose).
+* Paddles: a square plate (box) of area ``plate_area`` at the end frame, normal ``x_end``.
+
+Collision pairs are listed explicitly with ``<pair>`` (``contype = conaffinity = 0`` on
+every geom), so only the pairs below exist:
+
+* mode ``"full"`` (contact checks, viewer): arm-body, arm-arm, arm-leg, arm-ground,
+  feet-ground, body-ground.
+* mode ``"crawl"``: feet-ground and body-ground (arms are rigid at ``q_arm``).
+* mode ``"swim"``: none (no floor, no gravity); the root is a slide along x.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ojax.design import ArmDesign, CrawlDesign
+
+#: Number of capsules of the body (odd: the middle one is the torso carrying the arms).
+N_SEG = 3
+#: Body capsule radius (m); the paper gives none (MODEL.md).
+BODY_RADIUS = 0.010
+#: Half-width (along y) of the toe and sole capsules of a foot (m); the paper gives none.
+FOOT_HALF_WIDTH = 0.012
+#: Leg capsule radius (m).
+LEG_RADIUS = 0.003
+#: Radius of the rigid links L_s / L_p between towers (m).
+LINK_RADIUS = 0.0025
+#: Paddle plate thickness (m).
+PLATE_THICKNESS = 0.002
+#: Mass fractions of the robot mass (MODEL.md): torso, each end segment, each leg,
+#: each foot (toe and sole half each), each arm (spread over its towers, links and plate).
+MASS_FRACTIONS = dict(torso=0.35, segment=0.10, leg=0.05, foot=0.025, arm=0.15)
+#: The three modes of :func:`robot_mjcf`.
+MODES = ("full", "crawl", "swim")
+#: Arm geoms that can touch something outside their own arm (tower 0 sits on the torso).
+ARM_MOVING = ("t1", "l1", "t2", "l2", "plate")
+ARM_GEOMS = ("t0", "l0", "t1", "l1", "t2", "l2", "plate")
+BODY_GEOMS = ("torso", "seg_f", "seg_r")
+LEG_GEOMS = ("leg_f", "leg_r", "toe_f", "sole_f", "toe_r", "sole_r")
+#: Contact categories reported by the contact check.
+CATEGORIES = ("arm_body", "arm_arm", "arm_leg", "arm_ground")
+
+_S = np.diag([1.0, -1.0, 1.0])  # mirror through the x-z plane
+
+
+class SlideCoupling(NamedTuple):
+    """Quartic fit ``s = sum_k c_k q^k`` of the tower height change (Eq. 18).
+
+    Attributes:
+        polycoef: (5,) coefficients c_0..c_4 (m / rad^k) for MuJoCo's joint equality.
+        max_error: largest |fit - Eq. 18| over the joint range (m).
+    """
+
+    polycoef: np.ndarray
+    max_error: float
+
+
+def _H(theta, a, b, n):
+    R = a / (2.0 * math.sin(math.pi / n))
+    return np.sqrt(b**2 - 4.0 * R**2 * np.sin(0.5 * theta) ** 2)
+
+
+def _f(x) -> float:
+    return float(np.asarray(x, dtype=np.float64))
+
+
+def slide_coupling(arm: ArmDesign, joint: int = 0) -> SlideCoupling:
+    """Fit ``H(theta_int + q) - H(theta_int)`` (Eq. 18) by a quartic in ``q`` (float64).
+
+    Arguments:
+        arm: the arm design (scalar leaves).
+        joint: which joint's range ``[q_min[j], q_max[j]]`` to fit over.
+
+    Returns:
+        :class:`SlideCoupling`.
+    """
+    a, b, th0 = _f(arm.a), _f(arm.b), _f(arm.theta_int)
+    lo = float(np.asarray(arm.q_min, np.float64)[joint])
+    hi = float(np.asarray(arm.q_max, np.float64)[joint])
+    q = np.linspace(lo, hi, 201)
+    s = _H(th0 + q, a, b, arm.n) - _H(th0, a, b, arm.n)
+    V = np.vander(q, 5, increasing=True)
+    V[:, 0] = 0.0  # s(0) = 0 exactly: the slide reference is the initial height
+    coef = np.linalg.lstsq(V[:, 1:], s, rcond=None)[0]
+    coef = np.concatenate([[0.0], coef])
+    err = float(np.max(np.abs(V @ coef - s)))
+    return SlideCoupling(coef, err)
+
+
+def slide_exact(q, arm: ArmDesign):
+    """Exact slide positions ``H(theta_int + q) - H(theta_int)`` (Eq. 18), NumPy float64 (m)."""
+    a, b, th0 = _f(arm.a), _f(arm.b), _f(arm.theta_int)
+    q = np.asarray(q, np.float64)
+    return _H(th0 + q, a, b, arm.n) - _H(th0, a, b, arm.n)
+
+
+# ------------------------------------------------------------------ small XML helpers
+def _v(x) -> str:
+    return " ".join(f"{float(t):.9g}" for t in np.ravel(x))
+
+
+def _quat(R) -> str:
+    """MuJoCo quaternion (w x y z) of a rotation matrix."""
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.asarray(R, np.float64).reshape(9))
+    return _v(q)
+
+
+def _Rz(t):
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _Rx(t):
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+class _Arm:
+    """Writes one arm chain; ``mirror`` conjugates every frame by the x-z reflection."""
+
+    def __init__(self, side: str, arm: ArmDesign, mass: float, joints: bool, q_fixed):
+        self.side, self.arm, self.joints = side, arm, joints
+        self.mirror = side == "R"
+        self.q_fixed = np.asarray(q_fixed, np.float64)
+        self.m_geom = mass / 7.0
+
+    def R(self, R):  # local rotation
+        return _S @ R @ _S if self.mirror else R
+
+    def p(self, p):  # local point / polar vector
+        p = np.asarray(p, np.float64)
+        return _S @ p if self.mirror else p
+
+    def hinge_axis(self):  # axial vector: -S a under reflection
+        return -(_S @ np.array([0, 0, 1.0])) if self.mirror else np.array([0, 0, 1.0])
+
+    def body(self, name, pos, R, extra=""):
+        return f'<body name="{name}_{self.side}" pos="{_v(self.p(pos))}" quat="{_quat(self.R(R))}"{extra}>'
+
+    def capsule(self, name, p0, p1, radius, rgba="0.9 0.6 0.2 1"):
+        return (
+            f'<geom name="{name}_{self.side}" type="capsule" fromto="{_v(self.p(p0))} '
+            f'{_v(self.p(p1))}" size="{radius:.9g}" mass="{self.m_geom:.9g}" rgba="{rgba}"/>'
+        )
+
+    def _range(self, i):
+        lo = float(np.asarray(self.arm.q_min, np.float64)[i])
+        hi = float(np.asarray(self.arm.q_max, np.float64)[i])
+        return lo, hi
+
+    def hinge(self, i):
+        """The twist joint q_i (rad, relative to theta_int)."""
+        if not self.joints:
+            return ""
+        lo, hi = self._range(i)
+        return (
+            f'<joint name="q{i}_{self.side}" type="hinge" axis="{_v(self.hinge_axis())}" '
+            f'range="{lo:.9g} {hi:.9g}" armature="1e-6" damping="2e-4"/>'
+        )
+
+    def slide(self, i):
+        """The height joint s_i = H(theta_int + q_i) - H(theta_int) (m)."""
+        if not self.joints:
+            return ""
+        s = slide_exact(np.array(self._range(i)), self.arm)
+        s_lo, s_hi = float(np.min(s)) - 1e-3, float(np.max(s)) + 1e-3
+        return (
+            f'<joint name="s{i}_{self.side}" type="slide" axis="{_v(self.p([0, 0, 1.0]))}" '
+            f'range="{s_lo:.9g} {s_hi:.9g}" armature="1e-3" damping="0.05"/>'
+        )
+
+    def fixed_rot(self, i):
+        """Rotation of the twist when the arm has no joints (rigid at q_fixed)."""
+        return np.eye(3) if self.joints else _Rz(self.q_fixed[i])
+
+    def fixed_shift(self, i):
+        return 0.0 if self.joints else float(slide_exact(self.q_fixed[i], self.arm))
+
+    def xml(self) -> str:
+        a = _f(self.arm.a)
+        th0 = _f(self.arm.theta_int)
+        L_s, L_p = _f(self.arm.L_s), _f(self.arm.L_p)
+        H = float(_H(th0, a, _f(self.arm.b), self.arm.n))  # initial height of every tower
+        rt = 0.5 * a  # tower capsule radius: inscribed radius of the square tower
+        side = math.sqrt(_f(self.arm.plate_area))
+        out = []
+        # tower 0: rows 1, 1' of the DH table -> Rz(theta_0^t) Tz(H_0 + L_s) Rx(90)
+        out.append(self.body("tower0", [0, 0, self.fixed_shift(0)], _Rz(th0) @ self.fixed_rot(0)))
+        out.append(self.hinge(0) + self.slide(0))
+        out.append(self.capsule("t0", [0, 0, 0.5 * rt], [0, 0, H - 0.5 * rt], rt))
+        out.append(self.capsule("l0", [0, 0, H], [0, 0, H + L_s], LINK_RADIUS))
+        out.append(self.body("base1", [0, 0, H + L_s], _Rx(math.pi / 2)))
+        # tower 1: rows 2, 2' -> Rz(-90) Tz(H_1) Tx(a/2) Rz(theta_1^t + 90) Tz(L_s - a/2) Rx(-90)
+        out.append(self.body("tower1", [0, 0, self.fixed_shift(1)], _Rz(-math.pi / 2)))
+        out.append(self.slide(1))
+        out.append(self.capsule("t1", [0.5 * a, 0, 0.5 * rt], [0.5 * a, 0, H - 0.5 * rt], rt))
+        out.append(self.body("twist1", [0.5 * a, 0, H], _Rz(th0 + math.pi / 2) @ self.fixed_rot(1)))
+        out.append(self.hinge(1))
+        out.append(self.capsule("l1", [0, 0, 0], [0, 0, L_s - 0.5 * a], LINK_RADIUS))
+        out.append(self.body("base2", [0, 0, L_s - 0.5 * a], _Rx(-math.pi / 2)))
+        # tower 2: rows 3, 3' -> Rz(theta_2^t) Tz(H_2 + L_p)
+        out.append(self.body("tower2", [0, 0, self.fixed_shift(2)], _Rz(th0) @ self.fixed_rot(2)))
+        out.append(self.hinge(2) + self.slide(2))
+        out.append(self.capsule("t2", [0, 0, 0.5 * rt], [0, 0, H - 0.5 * rt], rt))
+        out.append(self.capsule("l2", [0, 0, H], [0, 0, H + L_p], LINK_RADIUS))
+        out.append(self.body("paddle", [0, 0, H + L_p], np.eye(3)))
+        out.append(f'<site name="paddle_{self.side}" pos="0 0 0" size="0.002"/>')
+        out.append(
+            f'<geom name="plate_{self.side}" type="box" size="{0.5 * PLATE_THICKNESS:.9g} '
+            f'{0.5 * side:.9g} {0.5 * side:.9g}" mass="{self.m_geom:.9g}" rgba="0.2 0.5 0.9 0.8"/>'
+        )
+        out.append("</body></body></body></body></body></body></body>")
+        return "".join(out)
+
+
+def body_offsets(crawl: CrawlDesign) -> dict:
+    """Geometry of the body chain (m): segment length, torso height, foot offsets."""
+    L = _f(crawl.L)
+    seg = L / N_SEG
+    z0 = _f(crawl.h_f) + _f(crawl.H_f) + _f(crawl.r_f)
+    return dict(seg=seg, z0=z0)
+
+
+def _leg(side: str, crawl: CrawlDesign, m: float, mass: float, mode: str) -> str:
+    """Leg + ankle + foot of side 'f' or 'r' in the frame of the end-segment tip."""
+    h, H, b, r = (_f(getattr(crawl, f"{k}_{side}")) for k in ("h", "H", "b", "r"))
+    mu_toe, mu_sole = _f(getattr(crawl, f"mu_toe_{side}")), _f(getattr(crawl, f"mu_sole_{side}"))
+    sgn = 1.0 if side == "f" else -1.0  # rear chain bends about -y
+    w = FOOT_HALF_WIDTH
+    hinge = (
+        f'<joint name="bend_leg_{side}" type="hinge" axis="0 {sgn:g} 0" armature="1e-5" '
+        f'damping="1e-3"/>'
+        if mode != "swim"
+        else ""
+    )
+    ankle = (
+        f'<joint name="ankle_{side}" type="hinge" axis="0 1 0" range="-0.9 0.9" limited="true" '
+        'armature="1e-5" damping="1e-4" stiffness="1e-4"/>'
+        if mode != "swim"
+        else ""
+    )
+    # friction per geom: the pair elements below carry it; geom friction kept for the viewer
+    return (
+        f'<body name="leg_{side}" pos="0 0 0">{hinge}'
+        f'<geom name="leg_{side}" type="capsule" fromto="0 0 0 0 0 {-h:.9g}" '
+        f'size="{LEG_RADIUS:.9g}" mass="{mass * MASS_FRACTIONS["leg"]:.9g}" rgba="0.4 0.4 0.4 1"/>'
+        f'<body name="foot_{side}" pos="0 0 {-h:.9g}">{ankle}'
+        f'<geom name="toe_{side}" type="capsule" fromto="{b - r:.9g} {-w:.9g} {-H:.9g} '
+        f'{b - r:.9g} {w:.9g} {-H:.9g}" size="{r:.9g}" '
+        f'friction="{mu_toe:.9g} 0.005 0.0001" '
+        f'mass="{0.5 * mass * MASS_FRACTIONS["foot"]:.9g}" rgba="0.9 0.2 0.2 1"/>'
+        f'<geom name="sole_{side}" type="capsule" fromto="{-(b - r):.9g} {-w:.9g} {-H:.9g} '
+        f'{-(b - r):.9g} {w:.9g} {-H:.9g}" size="{r:.9g}" '
+        f'friction="{mu_sole:.9g} 0.005 0.0001" '
+        f'mass="{0.5 * mass * MASS_FRACTIONS["foot"]:.9g}" rgba="0.2 0.8 0.2 1"/>'
+        f'<geom name="foot_{side}" type="capsule" fromto="{b - r:.9g} 0 {-H:.9g} '
+        f'{-(b - r):.9g} 0 {-H:.9g}" size="{0.4 * r:.9g}" mass="1e-6" group="3" '
+        f'contype="0" conaffinity="0" rgba="0.5 0.5 0.5 0.5"/>'
+        f"</body></body>"
+    )
+
+
+def robot_mjcf(
+    arm: ArmDesign | None = None,
+    crawl: CrawlDesign | None = None,
+    *,
+    mode: str = "full",
+    q_arm=(0.0, 0.0, 0.0),
+    timestep: float = 0.001,
+    margin: float = 0.0,
+    iterations: int = 8,
+    ls_iterations: int = 8,
+) -> str:
+    """The MJCF (XML string) of the robot for ``arm`` and ``crawl``.
+
+    Arguments:
+        arm: :class:`~ojax.ArmDesign` (scalar leaves); default ``ArmDesign()``.
+        crawl: :class:`~ojax.CrawlDesign` (scalar leaves); default ``CrawlDesign()``.
+        mode: ``"full"`` (all joints and contact pairs; for contact checks and the
+            viewer), ``"crawl"`` (rigid arms at ``q_arm``, feet and body on the floor) or
+            ``"swim"`` (no floor, no gravity, root slides along x, rigid body).
+        q_arm: (3,) arm angles (rad) of the rigid arms in mode ``"crawl"``; in the other
+            modes the initial pose is ``q = 0``.
+        timestep: integration step (s).
+        margin: contact margin of every pair (m); > 0 lets the contact check report
+            signed distances of nearby, separated pairs (contacts are active below it).
+        iterations, ls_iterations: constraint-solver iteration caps (bounded loops).
+
+    Returns:
+        XML string; load with ``mujoco.MjModel.from_xml_string``.
+
+    Example:
+        >>> import mujoco, ojax
+        >>> m = mujoco.MjModel.from_xml_string(ojax.robot_mjcf())
+        >>> m.nu > 0
+        True
+    """
+    arm = ArmDesign() if arm is None else arm
+    crawl = CrawlDesign() if crawl is None else crawl
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if not timestep > 0:
+        raise ValueError(f"timestep must be > 0 (valid range (0, inf)) s, got {timestep}")
+    if margin < 0:
+        raise ValueError(f"margin must be >= 0 (valid range [0, inf)) m, got {margin}")
+    arm.validate()
+    crawl.validate()
+    q_arm = np.asarray(q_arm, np.float64)
+    if q_arm.shape != (3,):
+        raise ValueError(f"q_arm must have shape (3,), got {q_arm.shape}")
+    mass = _f(crawl.mass)
+    off = body_offsets(crawl)
+    seg, z0 = off["seg"], off["z0"]
+    arm_joints = mode != "crawl"
+    body_joints = mode != "swim"
+    mf = MASS_FRACTIONS
+
+    # arm base frames on the torso sides: left (x up, y forward, z left)
+    A_L = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    arms = []
+    for side in ("L", "R"):
+        w = _Arm(side, arm, mass * mf["arm"], arm_joints, q_arm)
+        R_base = A_L if side == "L" else _S @ A_L @ _S
+        y = BODY_RADIUS if side == "L" else -BODY_RADIUS
+        arms.append(
+            f'<body name="arm_base_{side}" pos="0 {y:.9g} 0" quat="{_quat(R_base)}">'
+            f"{w.xml()}</body>"
+        )
+
+    def seg_chain(side):
+        sgn = 1.0 if side == "f" else -1.0
+        hinge = (
+            f'<joint name="bend_{side}" type="hinge" axis="0 {sgn:g} 0" armature="1e-5" '
+            f'damping="1e-3"/>'
+            if body_joints
+            else ""
+        )
+        x0 = sgn * 0.5 * seg
+        return (
+            f'<body name="seg_{side}" pos="{x0:.9g} 0 0">{hinge}'
+            f'<geom name="seg_{side}" type="capsule" fromto="0 0 0 {sgn * seg:.9g} 0 0" '
+            f'size="{BODY_RADIUS:.9g}" mass="{mass * mf["segment"]:.9g}" rgba="0.8 0.8 0.7 1"/>'
+            f'<body name="tip_{side}" pos="{sgn * seg:.9g} 0 0">'
+            f"{_leg(side, crawl, 0.0, mass, mode)}</body></body>"
+        )
+
+    if mode == "swim":
+        root = '<joint name="root" type="slide" axis="1 0 0" damping="0"/>'
+        gravity = "0 0 0"
+    else:
+        root = '<freejoint name="root"/>'
+        gravity = "0 0 -9.81"
+    floor = (
+        '<geom name="floor" type="plane" size="0 0 0.05" rgba="0.3 0.35 0.4 1"/>'
+        if mode != "swim"
+        else ""
+    )
+    torso = (
+        f'<body name="torso" pos="0 0 {z0 + 1e-4:.9g}">{root}'
+        f'<site name="torso" pos="0 0 0" size="0.002"/>'
+        f'<geom name="torso" type="capsule" fromto="{-0.5 * seg:.9g} 0 0 {0.5 * seg:.9g} 0 0" '
+        f'size="{BODY_RADIUS:.9g}" mass="{mass * mf["torso"]:.9g}" rgba="0.8 0.8 0.7 1"/>'
+        f"{seg_chain('f')}{seg_chain('r')}{''.join(arms)}</body>"
+    )
+
+    pairs = []
+
+    def pair(g1, g2, friction=None):
+        fr = f' friction="{friction:.9g} {friction:.9g} 0.005 0.0001 0.0001"' if friction else ""
+        pairs.append(f'<pair geom1="{g1}" geom2="{g2}" margin="{margin:.9g}" condim="3"{fr}/>')
+
+    if mode != "swim":
+        for s in ("f", "r"):
+            pair("floor", f"toe_{s}", _f(getattr(crawl, f"mu_toe_{s}")))
+            pair("floor", f"sole_{s}", _f(getattr(crawl, f"mu_sole_{s}")))
+        for g in BODY_GEOMS:
+            pair("floor", g, 0.5)
+    if mode == "full":
+        for s in ("L", "R"):
+            for ga in ARM_MOVING:
+                for gb in BODY_GEOMS:
+                    pair(f"{ga}_{s}", gb)
+                for gb in LEG_GEOMS:
+                    pair(f"{ga}_{s}", gb)
+            for ga in ARM_GEOMS:
+                pair("floor", f"{ga}_{s}")
+        for ga in ARM_MOVING:
+            for gb in ARM_MOVING:
+                pair(f"{ga}_L", f"{gb}_R")
+
+    equality, actuators = [], []
+    if arm_joints:
+        for s in ("L", "R"):
+            for i in range(3):
+                c = slide_coupling(arm, i).polycoef
+                equality.append(
+                    f'<joint name="couple{i}_{s}" joint1="s{i}_{s}" joint2="q{i}_{s}" '
+                    f'polycoef="{_v(c)}" solref="0.002 1"/>'
+                )
+                actuators.append(
+                    f'<position name="act_q{i}_{s}" joint="q{i}_{s}" kp="0.05" kv="0.001" '
+                    f'ctrlrange="{float(np.asarray(arm.q_min)[i]):.9g} '
+                    f'{float(np.asarray(arm.q_max)[i]):.9g}" ctrllimited="true"/>'
+                )
+    if body_joints:
+        for s in ("f", "r"):
+            actuators.append(f'<position name="act_bend_{s}" joint="bend_{s}" kp="2" kv="0.02"/>')
+            actuators.append(
+                f'<position name="act_bend_leg_{s}" joint="bend_leg_{s}" kp="2" kv="0.02"/>'
+            )
+
+    return (
+        '<mujoco model="ojax_origami_robot">'
+        f'<compiler angle="radian" autolimits="true"/>'
+        f'<option timestep="{timestep:.9g}" gravity="{gravity}" iterations="{iterations:d}" '
+        f'ls_iterations="{ls_iterations:d}" integrator="implicitfast"/>'
+        '<default><geom contype="0" conaffinity="0" condim="3"/></default>'
+        '<visual><global offwidth="640" offheight="480"/></visual>'
+        f"<worldbody>"
+        '<light pos="0 0 1" dir="0 0 -1"/>'
+        f"{floor}{torso}</worldbody>"
+        f"<contact>{''.join(pairs)}</contact>"
+        f"<equality>{''.join(equality)}</equality>"
+        f"<actuator>{''.join(actuators)}</actuator>"
+        "</mujoco>"
+    )

@@ -1,0 +1,424 @@
+"""MJX rollouts of the robot: crawling on a floor and swimming with blade-element paddles.
+
+Crawling (mode ``"crawl"`` of :func:`ojax.robot_mjcf`): position actuators bend the body
+with the actuation profile of the crawling model (:func:`ojax.actuation_profile`,
+``theta0 -> theta1 -> theta0`` per cycle), after a smooth ramp ``0 -> theta0``. The batch
+axis is the toe and sole friction (``mu_toe``, ``mu_sole``, both feet alike): the pair
+frictions of the MJX model are vmapped.
+
+Swimming (mode ``"swim"``): the robot floats without gravity and may only surge along x.
+MJX has only MuJoCo's inertia-box fluid model (``fluidshape="ellipsoid"`` is ignored),
+so the paddle force is applied through ``xfrc_applied`` at every step: the blade-element
+drag of a flat plate, ``F = -1/2 C_d rho A |v_n| v_n n`` (``n`` the plate normal, ``v_n``
+the plate-center velocity along it, ``A = plate_area``); for a plate moving along the
+swim axis this is the paper's thrust ``1/2 C_d rho A_p V^2``. The body's own drag
+``-1/2 C_body rho A_body |v| v`` (along x) lets the robot reach a cruising speed.
+
+Gradients in ojax come from the analytic models; these rollouts are checks.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ojax.design import ArmDesign, CrawlDesign, Fluid
+from ojax.kresling import tower_height
+from ojax.mjx.mjcf import BODY_RADIUS, N_SEG, robot_mjcf
+
+#: Drag coefficient of the body moving along its axis (blunt cylinder), MODEL.md.
+C_BODY = 1.0
+#: The foot geoms whose floor pairs carry the toe / sole friction in mode "crawl".
+FOOT_PAIRS = ("toe_f", "sole_f", "toe_r", "sole_r")
+
+
+def bend_ctrl(theta):
+    """Position targets (..., 4) of the body hinges for a body angle ``theta`` (rad).
+
+    Order of the actuators: bend_f, bend_leg_f, bend_r, bend_leg_r; the body hinges take
+    ``2 theta / N_SEG``, the leg hinges ``theta / N_SEG`` (so each end turns by theta).
+    """
+    theta = jnp.asarray(theta)
+    b, e = 2.0 * theta / N_SEG, theta / N_SEG
+    return jnp.stack([b, e, b, e], axis=-1)
+
+
+def crawl_theta_schedule(theta0, theta1, period, n_cycles, settle, timestep):
+    """Body angle per step (n_steps,): ramp 0 -> theta0 over ``settle`` s, then cycles.
+
+    The cycles are :func:`ojax.actuation_profile` sampled at the step rate (``n_half =
+    round(period / (2 timestep))``). Returns ``(theta, n_settle, n_cycle)``.
+    """
+    from ojax.crawl_dynamics import actuation_profile
+
+    n_half = max(1, int(round(period / (2.0 * timestep))))
+    n_settle = max(1, int(round(settle / timestep)))
+    ramp = theta0 * 0.5 * (1.0 - np.cos(np.pi * np.arange(1, n_settle + 1) / n_settle))
+    cyc = np.asarray(actuation_profile(float(theta0), float(theta1), n_half), np.float64)
+    th = np.concatenate([ramp, np.tile(cyc, n_cycles), [theta0]])
+    return th, n_settle, 2 * n_half
+
+
+class CrawlRollout(NamedTuple):
+    """Crawl rollouts for a batch of B friction settings (SI units).
+
+    Attributes:
+        mu_toe, mu_sole: (B,) the frictions of the batch.
+        x_cycle: (B, n_cycles + 1) torso x at the start of each cycle and at the end (m).
+        stride: (B,) mean torso advance per cycle over all cycles (m).
+        x: (B, n_steps) torso x per step (m); t: (n_steps,) time (s).
+        z_min: (B,) lowest torso height over the run (m) (the robot did not fall over
+            if it stays near the standing height).
+        ok: (B,) finite state throughout.
+    """
+
+    mu_toe: jax.Array
+    mu_sole: jax.Array
+    x_cycle: jax.Array
+    stride: jax.Array
+    x: jax.Array
+    t: np.ndarray
+    z_min: jax.Array
+    ok: jax.Array
+
+
+@functools.lru_cache(maxsize=8)
+def _model(xml: str):
+    import mujoco
+    from mujoco import mjx
+
+    m = mujoco.MjModel.from_xml_string(xml)
+    return m, mjx.put_model(m)
+
+
+@jax.jit
+def _crawl_scan(mx, pair_friction, ctrl):
+    """vmap over pair_friction (B, npair, 5); scan over ctrl (n_steps, nu)."""
+    from mujoco import mjx
+
+    def one(pf):
+        m = mx.replace(pair_friction=pf)
+        d = mjx.make_data(m)
+
+        def step(d, u):
+            d = mjx.step(m, d.replace(ctrl=u))
+            return d, d.qpos[:3]
+
+        _, qs = jax.lax.scan(step, d, ctrl)
+        return qs
+
+    return jax.vmap(one)(pair_friction)
+
+
+def _crawl_setup(crawl, arm, mu_toe, mu_sole, theta0, theta1, period, n_cycles, settle, dt):
+    crawl = CrawlDesign() if crawl is None else crawl
+    arm = ArmDesign() if arm is None else arm
+    mu_toe = np.atleast_1d(np.asarray(mu_toe, np.float64))
+    mu_sole = np.atleast_1d(np.asarray(mu_sole, np.float64))
+    mu_toe, mu_sole = np.broadcast_arrays(mu_toe, mu_sole)
+    if mu_toe.ndim != 1:
+        raise ValueError(f"mu_toe, mu_sole must be scalars or (B,) arrays, got {mu_toe.shape}")
+    for name, v in (("mu_toe", mu_toe), ("mu_sole", mu_sole)):
+        if np.any(~np.isfinite(v)) or np.any(v <= 0) or np.any(v > 2):
+            raise ValueError(f"{name} must lie in (0, 2] (friction coefficient), got {v}")
+    if not (0 <= theta0 < theta1 < 1.2):
+        raise ValueError(f"need 0 <= theta0 < theta1 < 1.2 rad, got {theta0}, {theta1}")
+    if not period > 0 or not settle > 0 or not dt > 0:
+        raise ValueError("period, settle and timestep must be > 0 (s)")
+    if not isinstance(n_cycles, int | np.integer) or n_cycles < 1:
+        raise ValueError(f"n_cycles must be an integer >= 1, got {n_cycles!r}")
+    th, n_settle, n_cycle = crawl_theta_schedule(theta0, theta1, period, n_cycles, settle, dt)
+    m, mx = _model(robot_mjcf(arm, crawl, mode="crawl", timestep=dt))
+    pf = np.broadcast_to(m.pair_friction, (mu_toe.shape[0],) + m.pair_friction.shape).copy()
+    for p in range(m.npair):
+        names = {m.geom(int(m.pair_geom1[p])).name, m.geom(int(m.pair_geom2[p])).name}
+        for foot in FOOT_PAIRS:
+            if foot in names:
+                pf[:, p, :2] = (mu_toe if foot.startswith("toe") else mu_sole)[:, None]
+    ctrl = np.asarray(bend_ctrl(th[1:]))
+    return m, mx, pf, ctrl, th, n_settle, n_cycle, mu_toe, mu_sole
+
+
+def crawl_rollout(
+    mu_toe,
+    mu_sole,
+    crawl: CrawlDesign | None = None,
+    arm: ArmDesign | None = None,
+    *,
+    theta0: float = 0.1,
+    theta1: float = 0.5,
+    period: float = 1.0,
+    n_cycles: int = 3,
+    settle: float = 0.3,
+    timestep: float = 0.002,
+) -> CrawlRollout:
+    """Crawl rollouts in MJX, vmapped over the toe and sole friction.
+
+    Arguments:
+        mu_toe, mu_sole: scalars or (B,) friction coefficients in (0, 2], both feet.
+        crawl: :class:`~ojax.CrawlDesign` (geometry and mass; its frictions are replaced).
+        arm: :class:`~ojax.ArmDesign` (rigid arms at q = 0).
+        theta0, theta1: body angles of the actuation profile (rad), 0 <= theta0 < theta1.
+        period: duration of one bend-unbend cycle (s).
+        n_cycles: number of cycles (>= 1).
+        settle: duration of the ramp 0 -> theta0 before the first cycle (s).
+        timestep: MuJoCo step (s).
+
+    Returns:
+        :class:`CrawlRollout`.
+
+    Example:
+        >>> import ojax.mjx as om
+        >>> r = om.crawl_rollout([0.2], [0.5], n_cycles=1, period=0.5)  # doctest: +SKIP
+        >>> float(r.stride[0]) > 0  # doctest: +SKIP
+        True
+    """
+    m, mx, pf, ctrl, th, n_settle, n_cycle, mu_toe, mu_sole = _crawl_setup(
+        crawl, arm, mu_toe, mu_sole, theta0, theta1, period, n_cycles, settle, timestep
+    )
+    dtype = jnp.asarray(mx.qpos0).dtype
+    qs = _crawl_scan(mx, jnp.asarray(pf, dtype), jnp.asarray(ctrl, dtype))  # (B, n, 3)
+    x = qs[..., 0]
+    x_full = jnp.concatenate([jnp.full(x.shape[:1] + (1,), m.qpos0[0], x.dtype), x], axis=1)
+    idx = n_settle + n_cycle * np.arange(n_cycles + 1)
+    x_cycle = x_full[:, idx]
+    stride = (x_cycle[:, -1] - x_cycle[:, 0]) / n_cycles
+    ok = jnp.all(jnp.isfinite(qs), axis=(1, 2))
+    return CrawlRollout(
+        mu_toe=jnp.asarray(mu_toe),
+        mu_sole=jnp.asarray(mu_sole),
+        x_cycle=x_cycle,
+        stride=stride,
+        x=x,
+        t=timestep * np.arange(1, x.shape[1] + 1),
+        z_min=jnp.min(qs[..., 2], axis=1),
+        ok=ok,
+    )
+
+
+def crawl_rollout_c(mu_toe: float, mu_sole: float, crawl=None, arm=None, *, n_steps=None, **kw):
+    """The same crawl rollout as :func:`crawl_rollout` with C MuJoCo (``mujoco.mj_step``).
+
+    One friction setting (scalars). Returns (n_steps, 3) torso positions (m), float64;
+    ``n_steps`` truncates the schedule (default: all of it).
+    """
+    import mujoco
+
+    args = dict(theta0=0.1, theta1=0.5, period=1.0, n_cycles=3, settle=0.3, timestep=0.002)
+    args.update(kw)
+    m, _, pf, ctrl, *_ = _crawl_setup(
+        crawl, arm, mu_toe, mu_sole, args["theta0"], args["theta1"], args["period"],
+        args["n_cycles"], args["settle"], args["timestep"],
+    )  # fmt: skip
+    m.pair_friction[:] = pf[0]
+    d = mujoco.MjData(m)
+    n = ctrl.shape[0] if n_steps is None else min(int(n_steps), ctrl.shape[0])
+    out = np.empty((n, 3))
+    for k in range(n):  # bounded by the schedule length
+        d.ctrl[:] = ctrl[k]
+        mujoco.mj_step(m, d)
+        out[k] = d.qpos[:3]
+    return out
+
+
+def analytic_stride(mu_toe, mu_sole, crawl=None, *, theta0=0.1, theta1=0.5, n_half=32):
+    """Stride per cycle (m) of the analytic crawling model (:func:`ojax.crawl_cycle`).
+
+    Same profile and frictions as :func:`crawl_rollout`; returns (stride, feasible) as
+    (B,) arrays for the Eq. 15-16 reading as printed and with the mirrored rear leg:
+    ``dict(printed=..., mirrored=..., feasible=...)``.
+    """
+    from ojax.crawl_dynamics import actuation_profile, crawl_cycle
+
+    crawl = CrawlDesign() if crawl is None else crawl
+    mu_toe, mu_sole = np.broadcast_arrays(np.atleast_1d(mu_toe), np.atleast_1d(mu_sole))
+    th = actuation_profile(theta0, theta1, n_half)
+    out = dict(printed=[], mirrored=[], feasible=[])
+    for mt, ms in zip(mu_toe, mu_sole, strict=True):  # B is small
+        d = crawl.replace(
+            mu_toe_f=np.float32(mt), mu_toe_r=np.float32(mt),
+            mu_sole_f=np.float32(ms), mu_sole_r=np.float32(ms),
+        )  # fmt: skip
+        c = crawl_cycle(th, 1.0 / (2 * n_half), d)
+        cm = crawl_cycle(th, 1.0 / (2 * n_half), d, mirror_rear=True)
+        out["printed"].append(float(c.stride))
+        out["mirrored"].append(float(cm.stride))
+        out["feasible"].append(bool(c.feasible))
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+# ------------------------------------------------------------------------ swimming
+class SwimRollout(NamedTuple):
+    """Swimming rollouts of B gaits (SI units).
+
+    Attributes:
+        speed: (B,) mean forward speed over the cycles after the first (m/s).
+        x: (B, n_steps) root x per step (m); v: (B, n_steps) forward velocity (m/s).
+        t: (n_steps,) time (s).
+        x_cycle: (B, n_cycles + 1) x at the cycle starts and at the end (m).
+        q_err: (B,) largest |q - q_ref| of the arm joints over the run (rad).
+        ok: (B,) finite state throughout.
+    """
+
+    speed: jax.Array
+    x: jax.Array
+    v: jax.Array
+    t: np.ndarray
+    x_cycle: jax.Array
+    q_err: jax.Array
+    ok: jax.Array
+
+
+def resample_cycle(q, n: int):
+    """Resample a closed joint path (K, 3) to n points evenly spaced in joint-space arc length.
+
+    The path is closed (the last waypoint connects back to the first); returns (n, 3).
+    """
+    q = np.asarray(q, np.float64)
+    if q.ndim != 2 or q.shape[1] != 3 or q.shape[0] < 2:
+        raise ValueError(f"gait q must have shape (K >= 2, 3), got {q.shape}")
+    qc = np.concatenate([q, q[:1]])
+    seg = np.linalg.norm(np.diff(qc, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] <= 0:
+        return np.repeat(q[:1], n, axis=0)
+    si = np.linspace(0.0, s[-1], n, endpoint=False)
+    return np.stack([np.interp(si, s, qc[:, j]) for j in range(3)], axis=1)
+
+
+def _swim_indices(m):
+    adr = lambda name: m.jnt_qposadr[m.joint(name).id]  # noqa: E731
+    hinge = np.array([[adr(f"q{i}_{s}") for i in range(3)] for s in "LR"])
+    slide = np.array([[adr(f"s{i}_{s}") for i in range(3)] for s in "LR"])
+    paddle = np.array([m.body(f"paddle_{s}").id for s in "LR"])
+    return hinge, slide, paddle
+
+
+@functools.partial(jax.jit, static_argnames=("n_sub",))
+def _swim_scan(mx, qpos_init, q_ref, coefs, paddle, hinge, n_sub: int):
+    """vmap over gaits: q_ref (B, n_ctrl, 3); n_sub MuJoCo steps per control sample."""
+    from mujoco import mjx
+
+    half_CdrhoA, half_CrhoA_body = coefs[0], coefs[1]
+
+    def one(qi, qref):
+        d = mjx.make_data(mx).replace(qpos=qi)
+        d = mjx.forward(mx, d)
+
+        def hydro(d):
+            # plate-centre velocity: the paddle bodies' CoM is the plate centre
+            def plate_force(b):
+                jacp, _ = mjx.jac(mx, d, d.xipos[b], b)
+                v = d.qvel @ jacp
+                n = d.xmat[b][:, 0]
+                vn = jnp.dot(v, n)
+                return -half_CdrhoA * jnp.abs(vn) * vn * n
+
+            F = jax.vmap(plate_force)(paddle)  # (2, 3)
+            xfrc = jnp.zeros_like(d.xfrc_applied).at[paddle, :3].set(F)
+            vx = d.qvel[0]
+            xfrc = xfrc.at[1, 0].add(-half_CrhoA_body * jnp.abs(vx) * vx)  # torso drag
+            return xfrc
+
+        def step(d, u):
+            def sub(d, _):
+                d = d.replace(ctrl=u, xfrc_applied=hydro(d))
+                return mjx.step(mx, d), None
+
+            d, _ = jax.lax.scan(sub, d, None, length=n_sub)
+            err = jnp.max(jnp.abs(d.qpos[hinge] - u[:3]))
+            return d, (d.qpos[0], d.qvel[0], err, jnp.all(jnp.isfinite(d.qpos)))
+
+        ctrl = jnp.concatenate([qref, qref], axis=-1)  # both arms (actuators L then R)
+        _, out = jax.lax.scan(step, d, ctrl)
+        return out
+
+    return jax.vmap(one)(qpos_init, q_ref)
+
+
+def swim_rollout(
+    gaits,
+    arm: ArmDesign | None = None,
+    crawl: CrawlDesign | None = None,
+    fluid: Fluid | None = None,
+    *,
+    period: float = 2.0,
+    n_cycles: int = 3,
+    timestep: float = 0.001,
+    n_ctrl: int = 100,
+    c_body: float = C_BODY,
+) -> SwimRollout:
+    """Swimming rollouts in MJX of B gaits, with blade-element paddle forces each step.
+
+    Arguments:
+        gaits: a sequence of B closed joint paths, each (K_b, 3) (rad): waypoints of
+            ``ojax.plan_gait`` or time samples of an optimized gait. Each is resampled
+            evenly in joint-space arc length to ``n_ctrl`` targets per period (so the
+            joints move at constant speed), applied to both arms.
+        arm, crawl: designs; fluid: :class:`~ojax.Fluid` (``rho``, ``C_d``).
+        period: duration of one stroke cycle (s).
+        n_cycles: number of cycles (>= 2; the first is the start-up and is not averaged).
+        timestep: MuJoCo step (s); ``period / (n_ctrl timestep)`` must be an integer.
+        n_ctrl: control samples per period.
+        c_body: drag coefficient of the body along x.
+
+    Returns:
+        :class:`SwimRollout`.
+    """
+    arm = ArmDesign() if arm is None else arm
+    crawl = CrawlDesign() if crawl is None else crawl
+    fluid = Fluid() if fluid is None else fluid
+    fluid.validate()
+    if not isinstance(n_cycles, int | np.integer) or n_cycles < 2:
+        raise ValueError(f"n_cycles must be an integer >= 2, got {n_cycles!r}")
+    if not period > 0 or not timestep > 0:
+        raise ValueError("period and timestep must be > 0 (s)")
+    n_sub = period / (n_ctrl * timestep)
+    if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
+        raise ValueError(f"period / (n_ctrl * timestep) must be a positive integer, got {n_sub}")
+    n_sub = int(round(n_sub))
+    qmin, qmax = np.asarray(arm.q_min, np.float64), np.asarray(arm.q_max, np.float64)
+    refs = []
+    for g in gaits:
+        r = resample_cycle(getattr(g, "q", g), n_ctrl)
+        if np.any(r < qmin - 1e-6) or np.any(r > qmax + 1e-6):
+            raise ValueError("gait q must lie within [q_min, q_max] of the arm")
+        refs.append(r)
+    if not refs:
+        raise ValueError("gaits must hold at least one gait")
+    q_ref = np.stack(refs)  # (B, n_ctrl, 3)
+    m, mx = _model(robot_mjcf(arm, crawl, mode="swim", timestep=timestep))
+    hinge, slide, paddle = _swim_indices(m)
+    dtype = jnp.asarray(mx.qpos0).dtype
+    arm_d = arm.astype(dtype)
+    q0 = jnp.asarray(q_ref[:, 0], dtype)
+    s0 = tower_height(arm_d.theta_int + q0, arm_d) - tower_height(arm_d.theta_int, arm_d)
+    qpos = jnp.tile(jnp.asarray(m.qpos0, dtype), (q_ref.shape[0], 1))
+    for side in range(2):
+        qpos = qpos.at[:, hinge[side]].set(q0).at[:, slide[side]].set(s0)
+    A_body = math.pi * BODY_RADIUS**2
+    rho, C_d = float(np.asarray(fluid.rho)), float(np.asarray(fluid.C_d))
+    plate = float(np.asarray(arm.plate_area))
+    coefs = jnp.asarray([0.5 * C_d * rho * plate, 0.5 * c_body * rho * A_body], dtype)
+    qr = jnp.asarray(np.tile(q_ref, (1, n_cycles, 1)), dtype)
+    x, v, err, fin = _swim_scan(
+        mx, qpos, qr, coefs, jnp.asarray(paddle), jnp.asarray(hinge[0]), n_sub=n_sub
+    )
+    x_full = jnp.concatenate([jnp.zeros((x.shape[0], 1), x.dtype), x], axis=1)
+    x_cycle = x_full[:, ::n_ctrl]
+    speed = (x_cycle[:, -1] - x_cycle[:, 1]) / ((n_cycles - 1) * period)
+    dt_ctrl = period / n_ctrl
+    return SwimRollout(
+        speed=speed,
+        x=x,
+        v=v,
+        t=dt_ctrl * np.arange(1, x.shape[1] + 1),
+        x_cycle=x_cycle,
+        q_err=jnp.max(err[:, n_ctrl:], axis=1),
+        ok=jnp.all(fin, axis=1),
+    )
