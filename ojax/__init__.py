@@ -69,6 +69,7 @@ from ojax.trajopt import (
     optimize_gait_batch,
 )
 from ojax.trajopt import make_config as trajopt_config
+from ojax.search import ShortestPath, grid_offsets, shortest_path
 from ojax.workspace import Workspace, joint_axes, workspace
 
 __version__ = "0.1.0"
