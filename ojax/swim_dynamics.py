@@ -18,6 +18,7 @@ no added mass or wake memory): MODEL.md, section "Trajectory optimization".
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import jax
@@ -172,6 +173,11 @@ def cycle_metrics(
         True
     """
     fluid = Fluid() if fluid is None else fluid
+    return _cycle_metrics_jit(coef, design, fluid, float(period), int(m))
+
+
+@functools.partial(jax.jit, static_argnames=("period", "m"))
+def _cycle_metrics_jit(coef, design, fluid, period, m):
     t = time_grid(m, period, jnp.result_type(coef, design.q_min))
     tr = evaluate(coef, t, design, period)
     return _integrals(tr.q, tr.qd, tr.qdd, period / m, design, fluid, period)
@@ -207,6 +213,11 @@ def polyline_metrics(
     q_path = jnp.asarray(q_path)
     if q_path.shape[0] > 1 and bool(jnp.all(q_path[0] == q_path[-1])):
         q_path = q_path[:-1]  # an explicitly closed loop
+    return _polyline_jit(q_path, design, fluid, float(period), int(sub))
+
+
+@functools.partial(jax.jit, static_argnames=("period", "sub"))
+def _polyline_jit(q_path, design, fluid, period, sub):
     loop = jnp.concatenate([q_path, q_path[:1]], axis=0)
     dq = jnp.diff(loop, axis=0)  # (N, 3), last segment closes the loop (zero if repeated)
     seg = jnp.linalg.norm(dq, axis=-1)

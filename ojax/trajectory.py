@@ -220,10 +220,17 @@ def from_path(
         (2K+1, 3) coefficients, dtype of ``design.q_min``.
     """
     qs = resample_closed_path(q_path, m, period)
-    dt = jnp.result_type(design.q_min, float)
-    d64 = jax.tree_util.tree_map(lambda x: np.asarray(x, np.float64), design)
-    coef = fit(qs, np.asarray(time_grid(m, period, np.float64)), d64, K, period)
-    return jnp.asarray(coef, dtype=dt)
+    tt = np.arange(m) * (period / m)
+    w = 2 * np.pi / period
+    k = np.arange(1, K + 1)
+    B = np.concatenate(
+        [np.ones((m, 1)), np.cos(w * np.outer(tt, k)), np.sin(w * np.outer(tt, k))], 1
+    )
+    lo = np.asarray(design.q_min, np.float64)
+    hi = np.asarray(design.q_max, np.float64)
+    z = np.arcsin(np.clip((qs - 0.5 * (lo + hi)) / (0.5 * (hi - lo)), -1.0, 1.0))
+    coef, *_ = np.linalg.lstsq(B, z, rcond=None)
+    return jnp.asarray(coef, dtype=jnp.result_type(design.q_min, float))
 
 
 def random_coef(key: Array, K: int, scale: float = 1.0, dtype=None) -> Array:

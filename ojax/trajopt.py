@@ -228,7 +228,7 @@ def initial_coef(init, design: ArmDesign, K: int, period: float, key=None) -> Ar
         key = jax.random.PRNGKey(0) if key is None else key
         return random_coef(key, K, dtype=dt)
     if hasattr(init, "cycle_q") or hasattr(init, "thrust"):  # an A* GaitPlan
-        from ojax.trajopt_init import gait_cycle_path
+        from ojax.trajopt_compare import gait_cycle_path
 
         return from_path(gait_cycle_path(init), design, K, period)
     arr = jnp.asarray(init, dtype=dt)
