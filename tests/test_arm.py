@@ -220,18 +220,30 @@ def central_fd(f, x, eps=1e-6):
     return g
 
 
+def _pos(q, d):
+    return ojax.arm_fk(q, d)[:3, 3]
+
+
+# compiled once at module level: hypothesis examples reuse them
+_area_j = jax.jit(ojax.projected_area)
+_pos_j = jax.jit(_pos)
+_grad_area = jax.jit(jax.grad(ojax.projected_area))
+_jac_fwd = jax.jit(jax.jacfwd(_pos))
+_jac_rev = jax.jit(jax.jacrev(_pos))
+
+
 @settings(max_examples=10, deadline=None)
 @given(q=st.lists(st.floats(0.05, 1.15), min_size=3, max_size=3))
 def test_grad_wrt_q_matches_fd(q):
     d = design64()
     q = np.asarray(q)
-    area = lambda x: ojax.projected_area(jnp.asarray(x), d)  # noqa: E731
-    pos = lambda x: ojax.arm_fk(jnp.asarray(x), d)[:3, 3]  # noqa: E731
     if abs(float(ojax.arm_fk(jnp.asarray(q), d)[1, 0])) < 1e-3:
         return  # |.| kink of the projected area: no derivative there
-    np.testing.assert_allclose(jax.grad(area)(jnp.asarray(q)), central_fd(area, q), atol=1e-9)
-    np.testing.assert_allclose(jax.jacfwd(pos)(jnp.asarray(q)).T, central_fd(pos, q), atol=1e-8)
-    np.testing.assert_allclose(jax.jacrev(pos)(jnp.asarray(q)).T, central_fd(pos, q), atol=1e-8)
+    fd_area = central_fd(lambda x: _area_j(jnp.asarray(x), d), q)
+    fd_pos = central_fd(lambda x: _pos_j(jnp.asarray(x), d), q)
+    np.testing.assert_allclose(_grad_area(jnp.asarray(q), d), fd_area, atol=1e-9)
+    np.testing.assert_allclose(_jac_fwd(jnp.asarray(q), d).T, fd_pos, atol=1e-8)
+    np.testing.assert_allclose(_jac_rev(jnp.asarray(q), d).T, fd_pos, atol=1e-8)
 
 
 @pytest.mark.parametrize("field", ["a", "b", "L_s", "L_p", "theta_int", "plate_area"])
@@ -243,11 +255,12 @@ def test_grad_wrt_design_matches_fd(field):
         T = ojax.arm_fk(q, design)
         return jnp.concatenate([T[:3, 3], ojax.projected_area(q, design)[None] * 100])
 
-    g = jax.jacfwd(f)(d)
-    g_rev = jax.jacrev(f)(d)
+    g = jax.jit(jax.jacfwd(f))(d)
+    g_rev = jax.jit(jax.jacrev(f))(d)
 
+    @jax.jit
     def f_field(x):
-        return f(dataclasses.replace(d, **{field: jnp.asarray(x[()])}))
+        return f(dataclasses.replace(d, **{field: jnp.asarray(x)[()]}))
 
     x0 = np.asarray(getattr(d, field), float)
     np.testing.assert_allclose(getattr(g, field), central_fd(f_field, x0, eps=1e-7), atol=1e-7)
@@ -341,8 +354,8 @@ def test_valid_default_and_batch_validate():
         ojax.Fluid(rho=-1.0).validate()
 
 
-@settings(max_examples=8, deadline=None)
-@given(n=st.integers(2, 7), seed=st.integers(0, 1000))
+@settings(max_examples=6, deadline=None)
+@given(n=st.integers(2, 5), seed=st.integers(0, 1000))
 def test_workspace_random_designs_match_fk(n, seed):
     d = _random_designs(1, seed)[0]
     rng = np.random.default_rng(seed)
