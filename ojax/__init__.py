@@ -23,6 +23,15 @@ from ojax.crawl_dynamics import (
     crawl_objectives,
     ground_reaction_forces,
 )
+from ojax.crawl_refine import Refinement, refine_designs
+from ojax.crawl_sweep import (
+    SWEEP_HI,
+    SWEEP_LO,
+    CrawlSweep,
+    best_designs,
+    friction_finding,
+    run_crawl_sweep,
+)
 from ojax.design import ArmDesign, CrawlDesign, Fluid, derive_theta_int
 from ojax.hydro import paddle_normal, projected_area, thrust
 from ojax.kinematics import (
@@ -47,6 +56,15 @@ from ojax.mjx import (  # MuJoCo MJX model: checks and rollouts, not gradients
     swim_rollout,
 )
 from ojax.rootfind import RootResult, bracketed_root
+from ojax.search import ShortestPath, grid_offsets, shortest_path
+from ojax.sweep import (
+    SweepResult,
+    make_mesh,
+    pareto_mask,
+    run_sweep,
+    save_npz_atomic,
+    uniform_batch,
+)
 from ojax.swim_dynamics import (
     CycleMetrics,
     PaddleState,
@@ -69,7 +87,6 @@ from ojax.trajopt import (
     optimize_gait_batch,
 )
 from ojax.trajopt import make_config as trajopt_config
-from ojax.search import ShortestPath, grid_offsets, shortest_path
 from ojax.workspace import Workspace, joint_axes, workspace
 
 __version__ = "0.1.0"

@@ -1,5 +1,5 @@
 """The crawl design sweep: random designs in a box, objectives by :func:`crawl_objectives`,
-run through the generic chunked/sharded driver :func:`ojax.sweep.sweep`.
+run through the generic chunked/sharded driver :func:`ojax.sweep.run_sweep`.
 
 Objectives: stride per cycle (maximize) and vertical sway (minimize), under the envelope
 (Fig. 5) and the model's own feasibility (beta converged, both feet in contact);
@@ -17,7 +17,7 @@ import numpy as np
 
 from ojax.crawl_dynamics import CrawlObjectives, crawl_objectives
 from ojax.design import CrawlDesign
-from ojax.sweep import pareto_mask, sweep, uniform_batch
+from ojax.sweep import pareto_mask, run_sweep, uniform_batch
 
 _MM = 1e-3
 #: Lower corner of the sweep box (SI). Mass fixed at the paper's 0.1 kg; friction
@@ -114,7 +114,7 @@ def run_crawl_sweep(
         n_half=n_half,
         period=np.float32(period),
     )
-    res = sweep(fn, designs, chunk=chunk, mesh=mesh, progress=progress, desc="crawl sweep")
+    res = run_sweep(fn, designs, chunk=chunk, mesh=mesh, progress=progress, desc="crawl sweep")
     obj = res.outputs
     pareto = pareto_mask(obj.stride, obj.sway, obj.feasible)
     return CrawlSweep(

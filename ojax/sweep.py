@@ -1,6 +1,6 @@
 """A generic chunked, sharded design sweep: one jitted per-design function over a batch.
 
-:func:`sweep` evaluates ``fn(design) -> outputs`` (a per-design function on a pytree of
+:func:`run_sweep` evaluates ``fn(design) -> outputs`` (a per-design function on a pytree of
 scalars) over a batch of designs (the same pytree with a leading axis of length N) in
 fixed-size chunks, each chunk split over all devices of a ``jax.sharding.Mesh`` along the
 design axis (``NamedSharding(mesh, P(axis))``). One compilation serves every chunk (the
@@ -9,7 +9,7 @@ copy overlaps the device work. A tqdm bar counts designs.
 
 Multi-host is a configuration change: call ``jax.distributed.initialize()`` in every
 process (before anything else touches JAX), build the batch identically in every process
-(same seed), and call :func:`sweep` unchanged: ``make_mesh()`` uses ``jax.devices()``
+(same seed), and call :func:`run_sweep` unchanged: ``make_mesh()`` uses ``jax.devices()``
 (all global devices), inputs are placed with ``jax.make_array_from_callback`` (each
 process fills only its addressable shards) and outputs are gathered with
 ``multihost_utils.process_allgather``.
@@ -36,7 +36,7 @@ AXIS = "designs"
 
 
 class SweepResult(NamedTuple):
-    """Result of :func:`sweep`.
+    """Result of :func:`run_sweep`.
 
     Attributes:
         outputs: pytree of NumPy arrays, each with leading axis N (the batch size).
@@ -82,7 +82,7 @@ def _fetch(out):
     return jax.tree_util.tree_map(np.asarray, out)
 
 
-def sweep(
+def run_sweep(
     fn: Callable,
     designs,
     *,
@@ -109,7 +109,7 @@ def sweep(
 
     Example:
         >>> import numpy as np
-        >>> r = sweep(lambda d: {"sq": d["x"] ** 2}, {"x": np.arange(10.0)}, chunk=4,
+        >>> r = run_sweep(lambda d: {"sq": d["x"] ** 2}, {"x": np.arange(10.0)}, chunk=4,
         ...           progress=False)
         >>> r.outputs["sq"][:4].tolist(), r.n
         ([0.0, 1.0, 4.0, 9.0], 10)

@@ -14,7 +14,7 @@ import pytest
 
 import ojax
 from ojax.crawl_sweep import SWEEP_HI, SWEEP_LO, friction_finding, run_crawl_sweep
-from ojax.sweep import pareto_mask, save_npz_atomic, sweep, uniform_batch
+from ojax.sweep import pareto_mask, run_sweep, save_npz_atomic, uniform_batch
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -26,15 +26,15 @@ def _toy(d):
 def test_sweep_equals_vmap_with_padding():
     rng = np.random.default_rng(1)
     batch = {"a": rng.random(37), "b": rng.random((37, 3))}
-    r = sweep(_toy, batch, chunk=8, progress=False)
+    r = run_sweep(_toy, batch, chunk=8, progress=False)
     ref = jax.vmap(_toy)(batch)
     assert r.n == 37 and r.chunk % r.n_devices == 0
     np.testing.assert_allclose(r.outputs["s"], ref["s"], rtol=1e-14)
     np.testing.assert_allclose(r.outputs["v"], ref["v"], rtol=1e-14)
     with pytest.raises(ValueError, match="chunk"):
-        sweep(_toy, batch, chunk=0)
+        run_sweep(_toy, batch, chunk=0)
     with pytest.raises(ValueError, match="leading size"):
-        sweep(_toy, {"a": np.zeros(3), "b": np.zeros((4, 3))})
+        run_sweep(_toy, {"a": np.zeros(3), "b": np.zeros((4, 3))})
 
 
 def test_uniform_batch_reproducible_and_bounded():
