@@ -27,6 +27,7 @@ from ojax.mjx.rollout import (
     crawl_rollout,
     crawl_rollout_c,
     crawl_theta_schedule,
+    plate_drag,
     resample_cycle,
     swim_rollout,
 )
@@ -46,6 +47,7 @@ __all__ = [
     "crawl_rollout",
     "crawl_rollout_c",
     "crawl_theta_schedule",
+    "plate_drag",
     "resample_cycle",
     "robot_mjcf",
     "slide_coupling",

@@ -10,6 +10,9 @@ straight (``theta = 0``) on the floor. Each contact of the ``<pair>`` list of mo
 Signed distances: MuJoCo's collision functions return the penetration (< 0) or the gap
 (> 0); a gap is exact only up to the pair margin (box pairs report a sentinel beyond it),
 so distances are clipped to ``margin``: a reported ``margin`` means "at least margin".
+MJX's box-vs-capsule/sphere/box path (GJK/EPA, used for the paddle plate against
+anything but the floor) reports penetrations only: a separated plate pair reads
+``margin`` even when its gap is smaller (the ``colliding`` flags are exact either way).
 """
 
 from __future__ import annotations
@@ -110,6 +113,14 @@ def _distances(mx, qpos0, q, s, hinge_adr, slide_adr, category, margin, n_cat: i
     return jax.vmap(one)(q, s)
 
 
+def _bucket(B: int) -> int:
+    """Smallest of 8, 64, 512, 4096 (then multiples of 4096) that holds B configurations."""
+    for size in (8, 64, 512, 4096):
+        if B <= size:
+            return size
+    return -(-B // 4096) * 4096
+
+
 def check_contacts(
     q,
     arm: ArmDesign | None = None,
@@ -152,6 +163,10 @@ def check_contacts(
         raise ValueError("q must be finite")
     ck = _make_checker(arm, crawl, float(margin))
     dtype = jnp.asarray(ck.mx.qpos0).dtype
+    B = q.shape[0]
+    size = _bucket(B)
+    if size > B:  # pad to a bucket size so that few batch shapes get compiled
+        q = np.concatenate([q, np.repeat(q[-1:], size - B, axis=0)])
     qj = jnp.asarray(q, dtype)
     # the prismatic part of each tower: exact Eq. 18 (not the MJCF's quartic coupling)
     arm_d = arm.astype(dtype)
@@ -167,6 +182,7 @@ def check_contacts(
         jnp.asarray(margin, dtype),
         n_cat=len(CATEGORIES),
     )
+    dist, qj = dist[:B], qj[:B]
     colliding = dist < clearance
     return ContactReport(dist, colliding, jnp.any(colliding, axis=1), qj)
 
@@ -210,13 +226,8 @@ def contact_node_mask(
     qs = np.asarray(workspace(arm, int(n)).q, np.float64)
     out = []
     for k in range(0, qs.shape[0], chunk):  # bounded: ceil(n^3 / chunk) batches
-        part = qs[k : k + chunk]
-        pad = chunk - part.shape[0] if qs.shape[0] > chunk else 0
-        if pad:  # keep one compiled batch shape
-            part = np.concatenate([part, np.repeat(part[-1:], pad, axis=0)])
-        r = check_contacts(part, arm, crawl, margin=margin, clearance=clearance)
-        col = np.asarray(r.colliding)[:, idx].any(axis=1)
-        out.append(col[: col.shape[0] - pad] if pad else col)
+        r = check_contacts(qs[k : k + chunk], arm, crawl, margin=margin, clearance=clearance)
+        out.append(np.asarray(r.colliding)[:, idx].any(axis=1))
     return np.concatenate(out)
 
 

@@ -299,6 +299,7 @@ def robot_mjcf(
     margin: float = 0.0,
     iterations: int = 8,
     ls_iterations: int = 8,
+    integrator: str | None = None,
 ) -> str:
     """The MJCF (XML string) of the robot for ``arm`` and ``crawl``.
 
@@ -314,6 +315,9 @@ def robot_mjcf(
         margin: contact margin of every pair (m); > 0 lets the contact check report
             signed distances of nearby, separated pairs (contacts are active below it).
         iterations, ls_iterations: constraint-solver iteration caps (bounded loops).
+        integrator: MuJoCo integrator; default ``"implicitfast"`` (stiff position servos
+            of the body and contacts) except mode ``"swim"``: ``"Euler"``, which MJX
+            compiles about twice as fast and which is stable there.
 
     Returns:
         XML string; load with ``mujoco.MjModel.from_xml_string``.
@@ -330,6 +334,10 @@ def robot_mjcf(
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     if not timestep > 0:
         raise ValueError(f"timestep must be > 0 (valid range (0, inf)) s, got {timestep}")
+    if integrator is None:
+        integrator = "Euler" if mode == "swim" else "implicitfast"
+    if integrator not in ("Euler", "implicitfast", "RK4"):
+        raise ValueError(f"integrator must be Euler, implicitfast or RK4, got {integrator!r}")
     if margin < 0:
         raise ValueError(f"margin must be >= 0 (valid range [0, inf)) m, got {margin}")
     arm.validate()
@@ -442,7 +450,7 @@ def robot_mjcf(
         '<mujoco model="ojax_origami_robot">'
         f'<compiler angle="radian" autolimits="true"/>'
         f'<option timestep="{timestep:.9g}" gravity="{gravity}" iterations="{iterations:d}" '
-        f'ls_iterations="{ls_iterations:d}" integrator="implicitfast"/>'
+        f'ls_iterations="{ls_iterations:d}" integrator="{integrator}"/>'
         '<default><geom contype="0" conaffinity="0" condim="3"/></default>'
         '<visual><global offwidth="640" offheight="480"/></visual>'
         f"<worldbody>"

@@ -291,6 +291,25 @@ def resample_cycle(q, n: int):
     return np.stack([np.interp(si, s, qc[:, j]) for j in range(3)], axis=1)
 
 
+def plate_drag(v, n, coef):
+    """Blade-element force on a flat plate: ``F = -coef |v . n| (v . n) n`` (N).
+
+    With ``coef = 1/2 C_d rho A`` this is the paper's thrust ``1/2 C_d rho A V^2``
+    (:func:`ojax.thrust`) for a plate moving at speed V along its normal, directed
+    against the motion; only the normal velocity component counts (no skin friction).
+
+    Arguments:
+        v: (..., 3) plate-centre velocity relative to the water (m/s).
+        n: (..., 3) unit plate normal.
+        coef: 1/2 C_d rho A (kg/m).
+
+    Returns:
+        (..., 3) force on the plate (N).
+    """
+    vn = jnp.sum(v * n, axis=-1, keepdims=True)
+    return -coef * jnp.abs(vn) * vn * n
+
+
 def _swim_indices(m):
     adr = lambda name: m.jnt_qposadr[m.joint(name).id]  # noqa: E731
     hinge = np.array([[adr(f"q{i}_{s}") for i in range(3)] for s in "LR"])
@@ -314,10 +333,7 @@ def _swim_scan(mx, qpos_init, q_ref, coefs, paddle, hinge, n_sub: int):
             # plate-centre velocity: the paddle bodies' CoM is the plate centre
             def plate_force(b):
                 jacp, _ = mjx.jac(mx, d, d.xipos[b], b)
-                v = d.qvel @ jacp
-                n = d.xmat[b][:, 0]
-                vn = jnp.dot(v, n)
-                return -half_CdrhoA * jnp.abs(vn) * vn * n
+                return plate_drag(d.qvel @ jacp, d.xmat[b][:, 0], half_CdrhoA)
 
             F = jax.vmap(plate_force)(paddle)  # (2, 3)
             xfrc = jnp.zeros_like(d.xfrc_applied).at[paddle, :3].set(F)
