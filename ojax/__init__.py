@@ -56,6 +56,7 @@ from ojax.mjx import (  # MuJoCo MJX model: checks and rollouts, not gradients
     swim_rollout,
 )
 from ojax.rootfind import RootResult, bracketed_root
+from ojax.gait import Cycle, GaitPlan, Stroke, gait_edge_costs, plan_gait
 from ojax.search import ShortestPath, grid_offsets, shortest_path
 from ojax.sweep import (
     SweepResult,
