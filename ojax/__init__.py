@@ -33,6 +33,7 @@ from ojax.crawl_sweep import (
     run_crawl_sweep,
 )
 from ojax.design import ArmDesign, CrawlDesign, Fluid, derive_theta_int
+from ojax.gait import Cycle, GaitPlan, Stroke, gait_edge_costs, plan_gait
 from ojax.hydro import paddle_normal, projected_area, thrust
 from ojax.kinematics import (
     ArmJoints,
@@ -56,7 +57,6 @@ from ojax.mjx import (  # MuJoCo MJX model: checks and rollouts, not gradients
     swim_rollout,
 )
 from ojax.rootfind import RootResult, bracketed_root
-from ojax.gait import Cycle, GaitPlan, Stroke, gait_edge_costs, plan_gait
 from ojax.search import ShortestPath, grid_offsets, shortest_path
 from ojax.sweep import (
     SweepResult,
