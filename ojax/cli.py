@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "ojax.commands.bench",
     "ojax.commands.crawl",
     "ojax.commands.sweep",
+    "ojax.commands.gait",
 ]
 
 

@@ -212,3 +212,18 @@ def test_brute_force_enumeration_is_itself_exhaustive():
     ]
     assert got == max(path_thrust(y, area, r) for r in routes)
     assert list(itertools.islice(neighbours((0, 0, 0), (1, 1, 2)), 5)) == [(0, 0, 1)]
+
+
+def test_cli_gait_writes_figure_and_json(tmp_path):
+    import json
+
+    from ojax.cli import main
+
+    assert main(["gait", "--out", str(tmp_path), "--n", "3"]) == 0
+    m = json.loads((tmp_path / "gait.json").read_text())
+    plan = ojax.plan_gait(n=3)
+    np.testing.assert_allclose(m["thrust_strength_mm3"], float(plan.thrust.strength) * 1e9)
+    assert (tmp_path / "fig_swimming_gait.png").stat().st_size > 10_000
+    with pytest.raises(SystemExit) as e:
+        main(["gait", "--n", "2"])
+    assert e.value.code == 2
