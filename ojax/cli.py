@@ -23,6 +23,7 @@ COMMAND_MODULES = [
     "ojax.commands.crawl",
     "ojax.commands.sweep",
     "ojax.commands.gait",
+    "ojax.commands.trajopt",
 ]
 
 

@@ -194,7 +194,7 @@ def resample_closed_path(q_path: Array, m: int, period: float = DEFAULT_PERIOD) 
     if np.allclose(q_path[0], q_path[-1]):
         q_path = q_path[:-1]
     tp = path_times(q_path, period)
-    tt = np.asarray(time_grid(m, period, np.float64))
+    tt = np.arange(m) * (period / m)
     tp_ext = np.concatenate([tp, [period]])
     q_ext = np.concatenate([q_path, q_path[:1]])
     return np.stack([np.interp(tt, tp_ext, q_ext[:, i]) for i in range(3)], axis=-1)

@@ -45,8 +45,10 @@ from ojax.trajectory import (
 METRICS = ("impulse", "paper", "efficiency")
 #: Default objective scales: 1 mN s of impulse, 10 cm^3 of water, 1 N s / J.
 DEFAULT_SCALE = {"impulse": 1e-3, "paper": 1e-5, "efficiency": 1.0}
-#: Default smoothness weight (Phi units); MODEL.md gives the choice and its effect.
-DEFAULT_REG = 1e-2
+#: Default smoothness weight (Phi units): the smallest round value at which the optimum of
+#: the default design makes one power stroke per period, like the A* cycle (at 1 it makes
+#: two); MODEL.md gives the choice and its effect.
+DEFAULT_REG = 5.0
 
 
 class TrajOptConfig(NamedTuple):
@@ -224,10 +226,13 @@ def _optimize_batch(coef0, designs, fluid, pin, cfg):
 def initial_coef(init, design: ArmDesign, K: int, period: float, key=None) -> Array:
     """Coefficients from an ``init`` of :func:`optimize_gait` (see there)."""
     dt = jnp.result_type(design.q_min, float)
-    if init is None:
-        key = jax.random.PRNGKey(0) if key is None else key
+    if init is None and key is not None:
         return random_coef(key, K, dtype=dt)
-    if hasattr(init, "cycle_q") or hasattr(init, "thrust"):  # an A* GaitPlan
+    if init is None:  # deterministic breaststroke seed through the paper's start/end points
+        from ojax.trajopt_compare import seed_path
+
+        return from_path(seed_path(design), design, K, period)
+    if hasattr(init, "cycle") and hasattr(init, "thrust"):  # an A* GaitPlan
         from ojax.trajopt_compare import gait_cycle_path
 
         return from_path(gait_cycle_path(init), design, K, period)
@@ -291,7 +296,9 @@ def optimize_gait(
 
     Arguments:
         design: an :class:`~ojax.ArmDesign` with scalar leaves (validated here).
-        init: ``None`` (a random seed from ``key``), (2K+1, 3) coefficients, an (N, 3)
+        init: ``None`` (a random seed if ``key`` is given, else the deterministic seed loop
+            :func:`ojax.trajopt_compare.seed_path` through the paper's start and end
+            points), (2K+1, 3) coefficients, an (N, 3)
             closed joint path (rad; fitted onto the basis at constant joint speed), or an A*
             ``GaitPlan`` of :func:`ojax.plan_gait` (its cycle, fitted the same way).
         steps: (adam_steps, lbfgs_steps), or a total.
@@ -305,7 +312,7 @@ def optimize_gait(
             water pushed) or "efficiency" (impulse per unit hydrodynamic work).
         scale: divisor of the metric in Phi (default :data:`DEFAULT_SCALE`).
         pin: a :class:`Pin` (see :func:`make_pin`) to pass through fixed start/end points.
-        key: ``jax.random`` key for the random seed (deterministic: default key 0).
+        key: ``jax.random`` key of a random seed (used only when ``init`` is None).
         gtol: gradient-norm tolerance of ``converged``.
 
     Returns:

@@ -19,7 +19,7 @@ import numpy as np
 from ojax.design import ArmDesign, Fluid
 from ojax.swim_dynamics import CycleMetrics, polyline_metrics
 from ojax.trajectory import DEFAULT_PERIOD, from_path, path_times
-from ojax.trajopt import TrajOptResult, make_pin, optimize_gait
+from ojax.trajopt import DEFAULT_REG, TrajOptResult, make_pin, optimize_gait
 from ojax.workspace import workspace
 
 
@@ -38,29 +38,25 @@ def stroke_endpoints(design: ArmDesign, n: int = 21):
 
 
 def gait_cycle_path(plan) -> np.ndarray:
-    """The closed joint path (N, 3) (rad) of an A* ``GaitPlan``: thrust stroke then drag stroke.
+    """The closed joint path (N, 3) (rad) of an A* :class:`~ojax.GaitPlan` (scalar design).
 
-    Reads the plan's cycle joint angles (field ``cycle_q``, or the two strokes'
-    ``thrust_q`` and ``drag_q`` with their valid lengths) and drops repeated vertices.
+    The plan's ``cycle`` (thrust stroke, then the drag stroke back to the start), its valid
+    rows only, without repeated vertices and without the closing copy of the start.
     """
-    for name in ("cycle_q",):
-        if hasattr(plan, name):
-            q = np.asarray(getattr(plan, name), dtype=np.float64)
-            n = getattr(plan, "cycle_length", None)
-            q = q if n is None else q[: int(n)]
-            break
-    else:
-        parts = []
-        for s in ("thrust", "drag"):
-            qs = np.asarray(getattr(plan, f"{s}_q"), dtype=np.float64)
-            n = getattr(plan, f"{s}_length", None)
-            parts.append(qs if n is None else qs[: int(n)])
-        q = np.concatenate(parts)
+    n = int(plan.cycle.length)
+    if n < 2:
+        raise ValueError("plan has no cycle (plan.found is False): nothing to fit")
+    q = np.asarray(plan.cycle.q, dtype=np.float64)[:n]
     keep = np.concatenate([[True], np.any(np.diff(q, axis=0) != 0, axis=1)])
     q = q[keep]
     if np.allclose(q[0], q[-1]):
         q = q[:-1]
     return q
+
+
+def gait_end_point(plan) -> np.ndarray:
+    """The in-sweep end point (3,) (rad) of a :class:`~ojax.GaitPlan`: last thrust-stroke row."""
+    return np.asarray(plan.thrust.q, dtype=np.float64)[int(plan.thrust.length) - 1]
 
 
 class Comparison(NamedTuple):
@@ -92,8 +88,9 @@ def compare_with_astar(
     period: float = DEFAULT_PERIOD,
     steps=(200, 100),
     m: int = 64,
-    reg: float = 1.0,
-    paper_reg: float = 1e-2,
+    reg: float = DEFAULT_REG,
+    paper_reg: float = 1e-3,
+    paper_K: int = 10,
 ) -> Comparison:
     """Run both optimizations from the A* cycle ``q_path`` and score everything.
 
@@ -105,7 +102,9 @@ def compare_with_astar(
         q_end: the in-sweep end point (3,) (default: the path vertex of smallest paddle y).
         K, period, steps, m: as :func:`~ojax.optimize_gait`.
         reg: smoothness weight of the impulse optimization.
-        paper_reg: smoothness weight of the pinned paper-metric optimization.
+        paper_reg: smoothness weight of the pinned paper-metric optimization (small: the
+            paper's metric does not depend on timing, the weight only keeps it bounded).
+        paper_K: harmonics of the paper-metric stroke (more: the A* polyline has corners).
 
     Returns:
         :class:`Comparison`.
@@ -124,8 +123,8 @@ def compare_with_astar(
     init = from_path(q_path, design, K, period)
     pin = make_pin(q_path[0], q_path[i_end], t_end, design)
     paper = optimize_gait(
-        design, init, steps, fluid=fluid, K=K, period=period, m=m, reg=paper_reg,
-        metric="paper", pin=pin,
+        design, from_path(q_path, design, paper_K, period), steps, fluid=fluid, K=paper_K,
+        period=period, m=max(m, 8 * paper_K), reg=paper_reg, metric="paper", pin=pin,
     )  # fmt: skip
     imp = optimize_gait(design, init, steps, fluid=fluid, K=K, period=period, m=m, reg=reg)
     from ojax.swim_dynamics import cycle_metrics
@@ -153,6 +152,7 @@ def comparison_table(c: Comparison, fluid: Fluid | None = None) -> dict:
     return {
         "astar": row(c.astar),
         "astar_smooth_init": row(c.astar_smooth),
+        "paper_metric_pinned_init": row(c.paper_opt.init_metrics),
         "paper_metric_pinned": row(c.paper_opt.metrics),
         "impulse_optimized": row(c.impulse_opt.metrics),
         "t_end_s": c.t_end,
@@ -180,6 +180,7 @@ __all__ = [
     "compare_with_astar",
     "comparison_table",
     "gait_cycle_path",
+    "gait_end_point",
     "seed_path",
     "stroke_endpoints",
 ]

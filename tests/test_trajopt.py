@@ -260,3 +260,34 @@ def test_design_loop_improves():
     for f, v in res.designs[-1].items():
         p0 = float(getattr(D64, f))
         assert 0.5 * p0 - 1e-12 <= v <= 1.5 * p0 + 1e-12
+
+
+# ---------------------------------------------------------------- beside the A* gait
+
+
+def test_against_the_astar_gait_on_the_same_metrics():
+    from ojax import trajopt_compare as tc
+
+    n = 9
+    plan = ojax.plan_gait(D64, n=n, fluid=F64)
+    assert bool(plan.found)
+    q_path, q_end = tc.gait_cycle_path(plan), tc.gait_end_point(plan)
+    c = tc.compare_with_astar(
+        D64, q_path, F64, q_end=q_end, K=K, steps=STEPS, m=M, reg=REG, paper_K=6
+    )
+    # the A* polyline scored by the paper's node rule is the planner's own net strength
+    np.testing.assert_allclose(c.astar.paper_net, plan.net_strength, rtol=1e-9)
+    # pinned: the smooth stroke passes through the A* start and end points
+    q = np.asarray(ojax.evaluate_trajectory(c.paper_opt.coef, jnp.array([0.0, c.t_end]), D64).q)
+    np.testing.assert_allclose(q[0], q_path[0], atol=1e-9)
+    np.testing.assert_allclose(q[1], q_end, atol=1e-9)
+    # paper metric: at least as good as A* up to the grid resolution (one grid step of
+    # y times the largest area bounds what a grid path can lose against a smooth one)
+    ws = ojax.workspace(D64, n)
+    y = np.asarray(ws.position[:, 1])
+    dy_grid = (y.max() - y.min()) / (n - 1)
+    tol = dy_grid * float(plan.area_max)
+    assert float(c.paper_opt.metrics.paper_net) >= float(plan.net_strength) - tol
+    # velocity-dependent metric: better than the A* gait at constant joint speed
+    assert float(c.impulse_opt.metrics.impulse) > float(c.astar.impulse)
+    assert float(c.impulse_opt.objective) >= float(c.impulse_opt.init_objective)

@@ -1,0 +1,157 @@
+"""``ojax trajopt``: smooth stroke optimization beside the A* gait, co-design, figures, GIF."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+import ojax
+from ojax.cli import write_json_atomic
+from ojax.codesign import DESIGN_FIELDS, design_gradient, improve_design
+from ojax.design import ArmDesign, Fluid
+from ojax.trajopt import make_config
+from ojax.trajopt_compare import (
+    compare_with_astar,
+    comparison_table,
+    gait_cycle_path,
+    gait_end_point,
+    seed_path,
+)
+
+
+def _positive_int(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be in [{lo}, {hi}], got {v}")
+        return v
+
+    return parse
+
+
+def astar_cycle(design: ArmDesign, n: int):
+    """The A* cycle of :func:`ojax.plan_gait` (if that planner is installed), else a seed."""
+    plan_gait = getattr(ojax, "plan_gait", None)
+    if plan_gait is None:
+        return seed_path(design, n), None, "seed (ojax.plan_gait unavailable)"
+    plan = plan_gait(design, n=n)
+    if not bool(plan.found):
+        raise ValueError(f"n: A* found no gait on the {n}^3 grid; try another n in [4, 64]")
+    return gait_cycle_path(plan), gait_end_point(plan), f"A* (ojax.plan_gait, n={n})"
+
+
+def run(
+    out: Path, n: int = 21, K: int = 3, steps=(200, 100), design_steps: int = 8, gif: bool = True
+) -> dict:
+    """Compare, optimize, differentiate and plot for the default design; return metrics."""
+    from ojax import trajopt_plots as tp
+
+    out = Path(out)
+    design, fluid = ArmDesign().validate(), Fluid().validate()
+    t0 = time.perf_counter()
+    q_path, q_end, source = astar_cycle(design, n)
+    t_plan = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    cmp = compare_with_astar(design, q_path, fluid, q_end=q_end, K=K, steps=steps)
+    t_opt = time.perf_counter() - t0
+    table = comparison_table(cmp, fluid)
+    print(f"gait source: {source}; {len(q_path)} grid vertices; planning {t_plan:.1f} s")
+    print(f"{'stroke':28s} {'J (mN s)':>9s} {'thrust':>8s} {'drag':>8s} {'paper (cm^3)':>12s}")
+    for key in ("astar", "astar_smooth_init", "paper_metric_pinned", "impulse_optimized"):
+        r = table[key]
+        print(
+            f"{key:28s} {r['impulse'] * 1e3:9.3f} {r['thrust_impulse'] * 1e3:8.3f} "
+            f"{r['drag_impulse'] * 1e3:8.3f} {r['paper_net'] * 1e6:12.3f}"
+        )
+    # figures
+    ws = ojax.workspace(design, 24)
+    gaits = {
+        "A* (grid)": tp.polyline_samples(q_path, design, fluid),
+        "A* fitted (init)": tp.stroke_samples(ojax.trajectory_from_path(q_path, design, K), design, fluid),
+        "optimized, paper metric (pinned)": tp.stroke_samples(cmp.paper_opt.coef, design, fluid),
+        "optimized, impulse": tp.stroke_samples(cmp.impulse_opt.coef, design, fluid),
+    }  # fmt: skip
+    figs = {
+        "workspace": tp.plot_gaits_workspace(ws, gaits, out / "fig_trajopt_workspace.png"),
+        "joints": tp.plot_joint_angles(gaits, out / "fig_trajopt_joint_angles.png"),
+        "force": tp.plot_cycle_force(gaits, out / "fig_trajopt_force.png"),
+    }
+    del figs
+    files = [str(out / f) for f in ("fig_trajopt_workspace.png", "fig_trajopt_joint_angles.png")]
+    files.append(str(out / "fig_trajopt_force.png"))
+    if gif:
+        files.append(str(tp.animate_stroke(cmp.impulse_opt.coef, design, out / "stroke.gif")))
+    # co-design at the impulse optimum
+    cfg = make_config(K=K, steps=steps)
+    g = design_gradient(cmp.impulse_opt.coef, design, fluid, cfg)
+    grads = {
+        f: {
+            "dPhi_dp_envelope": float(getattr(g.d_objective, f)),
+            "dJ_dp_implicit_Ns_per_unit": float(getattr(g.d_value, f)),
+        }
+        for f in DESIGN_FIELDS
+    }
+    t0 = time.perf_counter()
+    loop = improve_design(design, cmp.impulse_opt.coef, fluid, cfg, steps=design_steps)
+    t_loop = time.perf_counter() - t0
+    J0, J1 = float(loop.value_history[0]), float(loop.value_history[-1])
+    print("co-design gradients at the optimum (dJ*/dp, N s per SI unit):")
+    for f in DESIGN_FIELDS:
+        print(f"  {f:10s} {grads[f]['dJ_dp_implicit_Ns_per_unit']: .4e}")
+    print(
+        f"design loop ({len(loop.history) - 1} steps, {t_loop:.1f} s): Phi* "
+        f"{loop.history[0]:.3f} -> {loop.history[-1]:.3f}, J* {J0 * 1e3:.3f} -> {J1 * 1e3:.3f} mN s"
+    )
+    metrics = {
+        "gait_source": source,
+        "grid_n": n,
+        "K": K,
+        "steps": list(steps),
+        "period_s": cfg.period,
+        "comparison": table,
+        "impulse_opt_converged": bool(cmp.impulse_opt.converged),
+        "impulse_opt_grad_norm": float(cmp.impulse_opt.grad_norm),
+        "wall_s": {"plan": t_plan, "optimize_both": t_opt, "design_loop": t_loop},
+        "design_gradients": grads,
+        "design_loop": {
+            "phi": [float(x) for x in loop.history],
+            "impulse_Ns": [float(x) for x in loop.value_history],
+            "designs": loop.designs,
+            "improvement_ratio": J1 / J0 if J0 else float("nan"),
+        },
+        "files": files,
+    }
+    write_json_atomic(out / "trajopt_metrics.json", metrics)
+    np.savez(out / "trajopt_strokes.npz", astar_q=q_path, paper_coef=np.asarray(cmp.paper_opt.coef),
+             impulse_coef=np.asarray(cmp.impulse_opt.coef))  # fmt: skip
+    print(f"wrote {out}")
+    return metrics
+
+
+def register(sub) -> None:
+    p = sub.add_parser("trajopt", help="gradient stroke optimization beside the A* gait")
+    p.add_argument("--out", default="results/trajopt", help="output folder")
+    p.add_argument("--n", type=_positive_int(4, 64), default=21, help="A* grid points per joint")
+    p.add_argument("--K", type=_positive_int(1, 12), default=3, help="Fourier harmonics")
+    p.add_argument("--adam", type=_positive_int(0, 100_000), default=200, help="Adam steps")
+    p.add_argument("--lbfgs", type=_positive_int(0, 100_000), default=100, help="L-BFGS steps")
+    p.add_argument("--design-steps", type=_positive_int(0, 1000), default=8, help="co-design steps")
+    p.add_argument("--no-gif", action="store_true", help="skip the animated GIF")
+    p.set_defaults(
+        func=lambda a: (
+            run(Path(a.out), a.n, a.K, (a.adam, a.lbfgs), a.design_steps, not a.no_gif),
+            0,
+        )[1]
+    )
+
+
+def reproduce(out_dir: Path, quick: bool = False) -> dict:
+    if quick:
+        return run(out_dir, n=9, K=2, steps=(60, 30), design_steps=2)
+    return run(out_dir)
