@@ -231,6 +231,8 @@ def plan_gait(
     fluid: Fluid | None = None,
     node_mask: Array | None = None,
     max_len: int | None = None,
+    avoid_contacts: bool = False,
+    body=None,
 ) -> GaitPlan:
     """Plan the breaststroke: maximal-thrust in-sweep and minimal-drag return stroke.
 
@@ -243,6 +245,11 @@ def plan_gait(
             all. Infeasible towers (Eq. 18) are always excluded.
         max_len: rows per stroke (static). Default ``8 n``; a stroke longer than that
             is flagged by ``truncated`` (and ``found`` of the plan is False).
+        avoid_contacts: also exclude the nodes where an arm touches the body, the other
+            arm, a leg or the ground, by the batched MJX contact check
+            (:func:`ojax.contact_node_mask`; needs concrete designs, not under ``vmap``).
+        body: :class:`~ojax.CrawlDesign` of the body and legs for ``avoid_contacts``
+            (default ``CrawlDesign()``).
 
     Returns:
         :class:`GaitPlan`.
@@ -272,4 +279,10 @@ def plan_gait(
             f"node_mask must be a bool array of shape ({n**3},) = (n^3,), "
             f"got {node_mask.dtype} {node_mask.shape}"
         )
+    if avoid_contacts:
+        from ojax.mjx.contact import contact_node_mask  # lazy: imports mujoco
+
+        if not all(_concrete(v) is not None for v in jax.tree_util.tree_leaves(design)):
+            raise ValueError("avoid_contacts needs a concrete design (not under jit/vmap)")
+        node_mask = node_mask & ~jnp.asarray(contact_node_mask(design, n, body))
     return _plan_gait(design, fluid, node_mask, n, max_len)

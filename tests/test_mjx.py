@@ -28,15 +28,19 @@ from ojax.mjx.mjcf import ARM_GEOMS, ARM_MOVING, BODY_GEOMS, LEG_GEOMS
 
 #: MJX (float64) vs C MuJoCo on the same short crawl rollout: torso position (m).
 MJX_VS_C_TOL = 1e-6
-#: MJX vs C MuJoCo signed distance of one geom pair (m); box pairs go through GJK/EPA.
+#: MJX vs C MuJoCo signed distance (m) of the pairs MJX computes exactly (all but the
+#: separated paddle-plate pairs, see _c_distances).
 DIST_TOL = 2e-4
 
 ARM = ojax.ArmDesign.create(dtype=np.float64)
 CRAWL = ojax.CrawlDesign()
+#: Short legs (8 mm): the body stands low, so the planned gait's paddle hits the floor.
+#: All contact tests use this one design and <= 64 configurations: one MJX compilation.
+LOW = CRAWL.replace(h_f=np.float32(0.008), h_r=np.float32(0.008))
 
 
-def _model(mode="full", **kw):
-    return mujoco.MjModel.from_xml_string(robot_mjcf(ARM, CRAWL, mode=mode, **kw))
+def _model(mode="full", crawl=CRAWL, **kw):
+    return mujoco.MjModel.from_xml_string(robot_mjcf(ARM, crawl, mode=mode, **kw))
 
 
 def _set_arm(m, d, q):
@@ -139,11 +143,16 @@ def test_mjcf_paddle_frame_is_eq21(q):
 
 
 # --------------------------------------------------------------------------- contacts
-def _c_distances(q, margin):
-    """Per-category min signed distance from C MuJoCo's mj_geomDistance (reference)."""
+def _c_distances(q, margin, exact_only=False):
+    """Per-category min signed distance from C MuJoCo's mj_geomDistance (reference).
+
+    ``exact_only`` leaves out the plate pairs that are separated: MJX's box paths report
+    those gaps only approximately (plane-box) or as ``margin`` (GJK); penetrations and
+    every other pair are exact.
+    """
     from ojax.mjx.contact import _category_of
 
-    m = _model("full", margin=margin)
+    m = _model("full", crawl=LOW, margin=margin)
     d = mujoco.MjData(m)
     _set_arm(m, d, q)
     mujoco.mj_kinematics(m, d)
@@ -153,10 +162,18 @@ def _c_distances(q, margin):
         if c >= 0:
             dist = mujoco.mj_geomDistance(m, d, int(g1), int(g2), margin, None)
             names = m.geom(int(g1)).name + m.geom(int(g2)).name
-            if "plate" in names and dist > 0 and "floor" not in names:
-                dist = margin  # MJX's box-vs-convex (GJK) path reports penetrations only
+            if exact_only and "plate" in names and dist > 0:
+                continue
             out[c] = min(out[c], dist)
     return out
+
+
+def _assert_matches_c(D, q, margin):
+    every, exact = _c_distances(q, margin), _c_distances(q, margin, exact_only=True)
+    np.testing.assert_array_equal(D < 0, every < 0)  # the collision flags agree
+    by_exact = every == exact
+    np.testing.assert_allclose(D[by_exact], every[by_exact], atol=DIST_TOL)
+    assert np.all(D[~by_exact] >= 0) and np.all(D[~by_exact] <= exact[~by_exact] + DIST_TOL)
 
 
 def _lowest_paddle_node():
@@ -166,14 +183,13 @@ def _lowest_paddle_node():
     half = 0.5 * np.sqrt(float(ARM.plate_area))
     # left base frame: x_arm is world up; plate corners at +-half along y_end and z_end
     low = T[:, 0, 3] - half * (np.abs(T[:, 0, 1]) + np.abs(T[:, 0, 2]))
-    z_base = m_z0()
+    z_base = m_z0(LOW)
     i = int(np.argmin(low))
     return np.asarray(ws.q)[i], z_base + low[i]
 
 
-def m_z0():
-    m = _model("full")
-    return float(m.qpos0[2])
+def m_z0(crawl=CRAWL):
+    return float(_model("full", crawl=crawl).qpos0[2])
 
 
 def test_contact_check_flags_collision_and_passes_free():
@@ -182,7 +198,7 @@ def test_contact_check_flags_collision_and_passes_free():
     assert z_low < -0.005  # the plate pierces the floor by Eq. 21 alone
     rng = np.random.default_rng(1)
     qs = np.concatenate([np.zeros((1, 3)), q_hit[None], rng.uniform(0, 1.2, (6, 3))])
-    r = check_contacts(qs, ARM, CRAWL, margin=margin)
+    r = check_contacts(qs, ARM, LOW, margin=margin)
     D = np.asarray(r.distance)
     assert D.shape == (8, 4)
     # q = 0: the arms stand clear of everything
@@ -192,19 +208,33 @@ def test_contact_check_flags_collision_and_passes_free():
     assert D[1, CATEGORIES.index("arm_ground")] <= z_low + 1e-3
     # every distance agrees with C MuJoCo's mj_geomDistance
     for k in range(qs.shape[0]):
-        np.testing.assert_allclose(D[k], _c_distances(qs[k], margin), atol=DIST_TOL)
+        _assert_matches_c(D[k], qs[k], margin)
 
 
 def test_contact_node_mask_matches_reference():
-    mask = contact_node_mask(ARM, 2, CRAWL)  # 8 nodes: the corners of the joint box
-    ws = ojax.workspace(ARM, 2)
+    mask = contact_node_mask(ARM, 4, LOW)
+    ws = ojax.workspace(ARM, 4)
     ref = np.array([np.any(_c_distances(q, 0.02) < 0) for q in np.asarray(ws.q)])
     np.testing.assert_array_equal(mask, ref)
     assert mask.any() and not mask.all()
     with pytest.raises(ValueError, match="categories"):
-        contact_node_mask(ARM, 2, CRAWL, categories=("arm_sky",))
+        contact_node_mask(ARM, 4, LOW, categories=("arm_sky",))
     with pytest.raises(ValueError, match="q must have shape"):
         check_contacts(np.zeros((2, 2)))
+
+
+def test_plan_gait_avoid_contacts():
+    """The plain A* gait of the low robot hits the floor; avoid_contacts plans around it."""
+    plain = ojax.plan_gait(ARM, n=4)
+    q = np.asarray(plain.cycle.q)[: int(plain.cycle.length)]
+    assert bool(check_contacts(q, ARM, LOW).any.any())
+    plan = ojax.plan_gait(ARM, n=4, avoid_contacts=True, body=LOW)
+    assert bool(plan.found)
+    q = np.asarray(plan.cycle.q)[: int(plan.cycle.length)]
+    assert not bool(check_contacts(q, ARM, LOW).any.any())
+    # independent: every waypoint is clear by C MuJoCo's distances
+    assert all(np.all(_c_distances(qk, 0.02) >= 0) for qk in q)
+    assert float(plan.net_strength) <= float(plain.net_strength) + 1e-12
 
 
 # ---------------------------------------------------------------------------- crawling

@@ -114,8 +114,8 @@ def _distances(mx, qpos0, q, s, hinge_adr, slide_adr, category, margin, n_cat: i
 
 
 def _bucket(B: int) -> int:
-    """Smallest of 8, 64, 512, 4096 (then multiples of 4096) that holds B configurations."""
-    for size in (8, 64, 512, 4096):
+    """Smallest of 64, 512, 4096 (then multiples of 4096) that holds B configurations."""
+    for size in (64, 512, 4096):
         if B <= size:
             return size
     return -(-B // 4096) * 4096
