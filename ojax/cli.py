@@ -24,6 +24,7 @@ COMMAND_MODULES = [
     "ojax.commands.sweep",
     "ojax.commands.gait",
     "ojax.commands.trajopt",
+    "ojax.commands.robot",
 ]
 
 

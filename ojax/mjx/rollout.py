@@ -310,6 +310,33 @@ def plate_drag(v, n, coef):
     return -coef * jnp.abs(vn) * vn * n
 
 
+def gait_reference(gait, n: int):
+    """n joint targets (n, 3) for one period of a gait, evenly spaced in time.
+
+    * a :class:`ojax.JointTrajectory` (has ``t`` and ``q``: the samples of an optimized
+      stroke over one period, e.g. ``ojax.optimize_gait(...).trajectory``): its own
+      timing, resampled periodically in time;
+    * a :class:`ojax.GaitPlan` (``ojax.plan_gait``): its cycle's valid rows;
+    * an array (K, 3) of closed-path waypoints;
+
+    the last two are timed at constant joint-space speed (:func:`resample_cycle`).
+    """
+    if hasattr(gait, "t") and hasattr(gait, "q"):
+        t = np.asarray(gait.t, np.float64)
+        q = np.asarray(gait.q, np.float64)
+        if q.ndim != 2 or q.shape != (t.shape[0], 3) or t.shape[0] < 2:
+            raise ValueError(f"trajectory q must have shape (M, 3) matching t, got {q.shape}")
+        T = t[-1] + (t[1] - t[0])  # periodic samples t_j = j T / M
+        ti = np.linspace(0.0, T, n, endpoint=False)
+        tc, qc = np.concatenate([t, [T]]), np.concatenate([q, q[:1]])
+        return np.stack([np.interp(ti, tc, qc[:, j]) for j in range(3)], axis=1)
+    if hasattr(gait, "cycle"):
+        if not bool(np.asarray(gait.found)):
+            raise ValueError("the gait plan was not found (plan.found is False)")
+        return resample_cycle(np.asarray(gait.cycle.q)[: int(gait.cycle.length)], n)
+    return resample_cycle(getattr(gait, "q", gait), n)
+
+
 def _swim_indices(m):
     adr = lambda name: m.jnt_qposadr[m.joint(name).id]  # noqa: E731
     hinge = np.array([[adr(f"q{i}_{s}") for i in range(3)] for s in "LR"])
@@ -372,10 +399,10 @@ def swim_rollout(
     """Swimming rollouts in MJX of B gaits, with blade-element paddle forces each step.
 
     Arguments:
-        gaits: a sequence of B closed joint paths, each (K_b, 3) (rad): waypoints of
-            ``ojax.plan_gait`` or time samples of an optimized gait. Each is resampled
-            evenly in joint-space arc length to ``n_ctrl`` targets per period (so the
-            joints move at constant speed), applied to both arms.
+        gaits: a sequence of B gaits, each a ``GaitPlan`` of ``ojax.plan_gait``, a
+            ``JointTrajectory`` of an optimized stroke, or a closed joint path (K, 3)
+            (rad); turned into ``n_ctrl`` targets per period by :func:`gait_reference`
+            and applied to both arms.
         arm, crawl: designs; fluid: :class:`~ojax.Fluid` (``rho``, ``C_d``).
         period: duration of one stroke cycle (s).
         n_cycles: number of cycles (>= 2; the first is the start-up and is not averaged).
@@ -401,7 +428,7 @@ def swim_rollout(
     qmin, qmax = np.asarray(arm.q_min, np.float64), np.asarray(arm.q_max, np.float64)
     refs = []
     for g in gaits:
-        r = resample_cycle(getattr(g, "q", g), n_ctrl)
+        r = gait_reference(g, n_ctrl)
         if np.any(r < qmin - 1e-6) or np.any(r > qmax + 1e-6):
             raise ValueError("gait q must lie within [q_min, q_max] of the arm")
         refs.append(r)

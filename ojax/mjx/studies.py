@@ -1,0 +1,198 @@
+"""MJX studies behind ``ojax robot``: crawl stride vs friction, swimming speed per gait.
+
+Both write a table (CSV and Markdown), a figure and return JSON-able metrics. Lengths are
+stored in SI; tables and plots show mm and mm/s.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ojax.design import ArmDesign, CrawlDesign, Fluid
+
+MM = 1e3
+
+
+def _write_text(path: Path, text: str) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+    return path
+
+
+def _save(fig, path: Path) -> Path:
+    from ojax.plots import save_figure
+
+    return save_figure(fig, path)
+
+
+def crawl_study(
+    out: Path,
+    quick: bool = False,
+    crawl: CrawlDesign | None = None,
+    theta0: float = 0.1,
+    theta1: float = 0.5,
+) -> dict:
+    """Crawl rollouts over a toe x sole friction grid vs the analytic stride.
+
+    Grid: mu in {0.1, ..., 0.5} for toe and sole (the paper's values; quick: {0.1, 0.3,
+    0.5}), one MJX batch; 3 cycles of 1 s (quick: 2) after a 0.3 s ramp.
+    Writes ``crawl_stride.csv``, ``crawl_stride.md`` and ``fig_mjx_crawl.png``.
+    """
+    import matplotlib.pyplot as plt
+
+    from ojax.mjx.rollout import analytic_stride, crawl_rollout
+
+    crawl = CrawlDesign() if crawl is None else crawl
+    mus = np.array([0.1, 0.3, 0.5]) if quick else np.round(0.1 * np.arange(1, 6), 2)
+    mt, ms = (g.ravel() for g in np.meshgrid(mus, mus, indexing="ij"))
+    n_cycles = 2 if quick else 3
+    r = crawl_rollout(mt, ms, crawl, theta0=theta0, theta1=theta1, n_cycles=n_cycles)
+    an = analytic_stride(mt, ms, crawl, theta0=theta0, theta1=theta1)
+    stride = np.asarray(r.stride)
+    rows = [
+        "mu_toe,mu_sole,stride_mjx_mm,stride_analytic_printed_mm,stride_analytic_mirrored_mm,"
+        "z_min_mm,ok"
+    ]
+    md = [
+        f"Crawl stride per cycle, theta {theta0} -> {theta1} rad, {n_cycles} cycles of 1 s "
+        "(MJX) vs the analytic model (ojax.crawl_cycle)\n",
+        "| mu_toe | mu_sole | MJX (mm) | analytic, Eq. 15-16 printed (mm) | "
+        "analytic, rear leg mirrored (mm) |",
+        "|---:|---:|---:|---:|---:|",
+    ]
+    for k in range(mt.shape[0]):
+        rows.append(
+            f"{mt[k]:.2f},{ms[k]:.2f},{stride[k] * MM:.4f},{an['printed'][k] * MM:.4f},"
+            f"{an['mirrored'][k] * MM:.4f},{float(r.z_min[k]) * MM:.3f},{bool(r.ok[k])}"
+        )
+        md.append(
+            f"| {mt[k]:.1f} | {ms[k]:.1f} | {stride[k] * MM:.2f} | {an['printed'][k] * MM:.2f} "
+            f"| {an['mirrored'][k] * MM:.2f} |"
+        )
+    out = Path(out)
+    _write_text(out / "crawl_stride.csv", "\n".join(rows) + "\n")
+    _write_text(out / "crawl_stride.md", "\n".join(md) + "\n")
+
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4))
+    n = mus.shape[0]
+    im = ax[0].imshow(
+        (stride * MM).reshape(n, n).T, origin="lower", cmap="RdBu_r",
+        extent=[mus[0] - 0.05, mus[-1] + 0.05, mus[0] - 0.05, mus[-1] + 0.05],
+    )  # fmt: skip
+    ax[0].set(xlabel="mu_toe", ylabel="mu_sole", title="MJX stride per cycle (mm)")
+    fig.colorbar(im, ax=ax[0])
+    dmu = ms - mt
+    ax[1].plot(dmu, stride * MM, "o", label="MJX")
+    ax[1].plot(dmu, an["printed"] * MM, "s", mfc="none", label="analytic (Eq. 15-16 printed)")
+    ax[1].plot(dmu, an["mirrored"] * MM, "^", mfc="none", label="analytic (rear mirrored)")
+    ax[1].axhline(0, color="k", lw=0.5)
+    ax[1].set(xlabel="mu_sole - mu_toe", ylabel="stride (mm / cycle)", title="stride")
+    ax[1].legend(fontsize=8)
+    for k in {int(np.argmax(stride)), int(np.argmin(stride)), int(np.argmin(np.abs(dmu)))}:
+        ax[2].plot(r.t, (np.asarray(r.x[k]) - float(r.x[k, 0])) * MM,
+                   label=f"toe {mt[k]:.1f}, sole {ms[k]:.1f}")  # fmt: skip
+    ax[2].set(xlabel="t (s)", ylabel="torso x (mm)", title="MJX crawl rollouts")
+    ax[2].legend(fontsize=8)
+    fig_path = _save(fig, out / "fig_mjx_crawl.png")
+    best = int(np.argmax(stride))
+    return {
+        "theta": [theta0, theta1],
+        "n_settings": int(mt.shape[0]),
+        "stride_mjx_mm": (stride * MM).tolist(),
+        "stride_analytic_printed_mm": (an["printed"] * MM).tolist(),
+        "stride_analytic_mirrored_mm": (an["mirrored"] * MM).tolist(),
+        "mu_toe": mt.tolist(),
+        "mu_sole": ms.tolist(),
+        "best": {
+            "mu_toe": float(mt[best]),
+            "mu_sole": float(ms[best]),
+            "stride_mm": float(stride[best] * MM),
+        },  # fmt: skip
+        "forward_iff_sole_grips": bool(np.all(stride[ms > mt] > 0) and np.all(stride[ms < mt] < 0)),
+        "all_ok": bool(np.all(r.ok)),
+        "figure": str(fig_path),
+    }
+
+
+def swim_study(out: Path, quick: bool = False, arm: ArmDesign | None = None) -> dict:
+    """Swimming rollouts of the planned (A*) and the optimized gait; speed per gait.
+
+    Gaits: ``plan_gait`` (n = 16; quick: 8) with and without ``avoid_contacts`` and
+    ``optimize_gait`` (default settings; quick: fewer steps), all at the trajectory
+    optimizer's period. Writes ``swim_speed.md`` and ``fig_mjx_swim.png``.
+    """
+    import matplotlib.pyplot as plt
+
+    import ojax
+    from ojax.mjx.rollout import swim_rollout
+    from ojax.trajectory import DEFAULT_PERIOD
+
+    arm = ArmDesign() if arm is None else arm
+    fluid = Fluid()
+    n = 8 if quick else 16
+    plan = ojax.plan_gait(arm, n=n, fluid=fluid)
+    plan_safe = ojax.plan_gait(arm, n=n, fluid=fluid, avoid_contacts=True)
+    opt = ojax.optimize_gait(arm, steps=(40, 10) if quick else (200, 100), fluid=fluid)
+    names = ["A* (plan_gait)", "A* avoid_contacts", "optimized (optimize_gait)"]
+    gaits = [plan, plan_safe, opt.trajectory]
+    n_cycles = 3 if quick else 4
+    r = swim_rollout(gaits, arm, fluid=fluid, period=DEFAULT_PERIOD, n_cycles=n_cycles)
+    speed = np.asarray(r.speed)
+    md = [
+        f"Forward speed in MJX (blade-element paddles via xfrc_applied, surge only), "
+        f"period {DEFAULT_PERIOD} s, mean over cycles 2..{n_cycles}\n",
+        "| gait | speed (mm/s) | max joint tracking error (deg) |",
+        "|---|---:|---:|",
+    ]
+    for k, name in enumerate(names):
+        md.append(f"| {name} | {speed[k] * MM:.2f} | {np.degrees(float(r.q_err[k])):.1f} |")
+    out = Path(out)
+    _write_text(out / "swim_speed.md", "\n".join(md) + "\n")
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    for k, name in enumerate(names):
+        ax[0].plot(r.t, np.asarray(r.x[k]) * MM, label=name)
+        ax[1].plot(r.t, np.asarray(r.v[k]) * MM, label=name)
+    ax[0].set(xlabel="t (s)", ylabel="x (mm)", title="MJX swimming rollouts")
+    ax[1].set(xlabel="t (s)", ylabel="forward velocity (mm/s)")
+    ax[0].legend(fontsize=8)
+    fig_path = _save(fig, out / "fig_mjx_swim.png")
+    return {
+        "gaits": names,
+        "speed_mm_s": (speed * MM).tolist(),
+        "q_err_deg": np.degrees(np.asarray(r.q_err)).tolist(),
+        "all_ok": bool(np.all(r.ok)),
+        "plan_found": [bool(plan.found), bool(plan_safe.found)],
+        "figure": str(fig_path),
+    }
+
+
+def contact_study(arm: ArmDesign | None = None, n: int = 16, crawl=None) -> dict:
+    """Colliding workspace nodes per category, and whether the A* gaits are clear."""
+    import ojax
+    from ojax.mjx.contact import check_gait, contact_node_mask
+    from ojax.mjx.mjcf import CATEGORIES
+
+    arm = ArmDesign() if arm is None else arm
+    counts = {c: int(contact_node_mask(arm, n, crawl, categories=(c,)).sum()) for c in CATEGORIES}
+    plan = ojax.plan_gait(arm, n=n)
+    safe = ojax.plan_gait(arm, n=n, avoid_contacts=True, body=crawl)
+    res = {}
+    for name, p in (("plan", plan), ("plan_avoid_contacts", safe)):
+        rep = check_gait(np.asarray(p.cycle.q)[: int(p.cycle.length)], arm, crawl)
+        res[name] = {
+            "waypoints": int(p.cycle.length),
+            "colliding_waypoints": int(np.asarray(rep.any).sum()),
+            "min_distance_mm": dict(
+                zip(CATEGORIES, (np.asarray(rep.distance).min(0) * MM).tolist(), strict=True)
+            ),
+            "net_strength_m3": float(p.net_strength),
+        }
+    return {"n": n, "colliding_nodes": counts, **res}
