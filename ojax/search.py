@@ -167,15 +167,22 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner):
 
     dp, _, rounds = lax.while_loop(cond, body, (dp0, jnp.asarray(True), jnp.int32(0)))
     interior = tuple(slice(p, p + n) for p, n in zip(pad, shape, strict=True))
-    return dp[interior], rounds * inner
+    pred = _tight_pred(dp, cost_pad, offsets, pad)
+    return dp[interior], rounds * inner, pred
 
 
-def _tight_pred(d, edge_cost, offsets):
-    """pred[u] = argmin_k d[u - off_k] + cost_k[u - off_k] (first k on ties), int8/int32."""
-    best = jnp.full(d.shape, jnp.inf, d.dtype)
-    arg = jnp.full(d.shape, -1, jnp.int8 if len(offsets) < 127 else jnp.int32)
+def _tight_pred(dp, cost_pad, offsets, pad):
+    """pred[u] = argmin_k d[u - off_k] + cost_k[u - off_k] (first k on ties), int8/int32.
+
+    ``dp`` and ``cost_pad`` are the inf-padded labels and costs (static windows, as in
+    :func:`_jacobi`); unreachable nodes get -1.
+    """
+    shape = tuple(n - 2 * p for n, p in zip(dp.shape, pad, strict=True))
+    best = jnp.full(shape, jnp.inf, dp.dtype)
+    arg = jnp.full(shape, -1, jnp.int8 if len(offsets) < 127 else jnp.int32)
     for k, o in enumerate(offsets):
-        cand = _shift(d + edge_cost[k], o, jnp.inf)
+        w = tuple(slice(p - oi, p - oi + n) for p, oi, n in zip(pad, o, shape, strict=True))
+        cand = dp[w] + cost_pad[k][w]
         better = cand < best
         best = jnp.where(better, cand, best)
         arg = jnp.where(better, jnp.asarray(k, arg.dtype), arg)
@@ -227,7 +234,7 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner):
     d0 = jnp.full(N, jnp.inf, dtype).at[start_flat].set(jnp.where(inside, 0.0, jnp.inf))
     d0 = d0.reshape(shape)
 
-    d, rounds = _fixed_point(edge_cost, h, d0, goal, offsets, inner)
+    d, rounds, pred = _fixed_point(edge_cost, h, d0, goal, offsets, inner)
     cost = d.reshape(-1)[goal_flat]
     found = jnp.isfinite(cost) & inside
     off = jnp.asarray(np.asarray(offsets, np.int32).reshape(len(offsets), ndim))
@@ -237,9 +244,7 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner):
     # otherwise) find a fewest-hops path inside the tight subgraph, which contains the
     # acyclic history of the relaxation from start to goal: its hop labels strictly
     # decrease along tight predecessors.
-    hops, buf, reached = _backtrack(
-        _tight_pred(d, edge_cost, offsets), off, start, goal, found, max_len
-    )
+    hops, buf, reached = _backtrack(pred, off, start, goal, found, max_len)
 
     def redo(state):
         _, _, _, r = state
@@ -250,10 +255,8 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner):
             [_shift(t, tuple(-v for v in o), False) for t, o in zip(tight, offsets, strict=True)]
         )
         unit = jnp.where(unit & jnp.isfinite(edge_cost), jnp.asarray(1, dtype), jnp.inf)
-        hop_d, r2 = _fixed_point(unit, jnp.zeros((), dtype), d0, goal, offsets, inner)
-        hops, buf, _ = _backtrack(
-            _tight_pred(hop_d, unit, offsets), off, start, goal, found, max_len
-        )
+        _, r2, hop_pred = _fixed_point(unit, jnp.zeros((), dtype), d0, goal, offsets, inner)
+        hops, buf, _ = _backtrack(hop_pred, off, start, goal, found, max_len)
         return hops, buf, jnp.asarray(True), r + r2
 
     hops, buf, _, rounds = lax.while_loop(
