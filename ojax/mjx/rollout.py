@@ -226,6 +226,30 @@ def crawl_rollout_c(mu_toe: float, mu_sole: float, crawl=None, arm=None, *, n_st
     return out
 
 
+def no_slip_stride(crawl: CrawlDesign | None = None, arm=None, *, theta0=0.1, theta1=0.5):
+    """Upper bound of the MJX crawl stride: the change of the ankle-to-ankle distance (m).
+
+    With ideal anchoring (front foot fixed while the body bends theta0 -> theta1, rear
+    foot fixed while it unbends), the torso advances by ``D(theta0) - D(theta1)`` per
+    cycle, ``D`` the horizontal distance of the two ankles (C MuJoCo kinematics of the
+    MJCF; the passive ankles keep the feet flat, so the feet do not roll).
+    """
+    import mujoco
+
+    crawl = CrawlDesign() if crawl is None else crawl
+    m = mujoco.MjModel.from_xml_string(robot_mjcf(arm, crawl, mode="crawl"))
+    d = mujoco.MjData(m)
+    names = ("bend_f", "bend_leg_f", "bend_r", "bend_leg_r")
+    adr = [m.jnt_qposadr[m.joint(j).id] for j in names]
+    D = []
+    for th in (theta0, theta1):
+        d.qpos[:] = m.qpos0
+        d.qpos[adr] = np.asarray(bend_ctrl(th), np.float64)
+        mujoco.mj_kinematics(m, d)
+        D.append(d.xpos[m.body("foot_f").id][0] - d.xpos[m.body("foot_r").id][0])
+    return float(D[0] - D[1])
+
+
 def analytic_stride(mu_toe, mu_sole, crawl=None, *, theta0=0.1, theta1=0.5, n_half=32):
     """Stride per cycle (m) of the analytic crawling model (:func:`ojax.crawl_cycle`).
 
@@ -257,7 +281,8 @@ class SwimRollout(NamedTuple):
     """Swimming rollouts of B gaits (SI units).
 
     Attributes:
-        speed: (B,) mean forward speed over the cycles after the first (m/s).
+        speed: (B,) mean forward speed over the last ``n_cycles - n_cycles // 2`` cycles
+            (m/s); the robot needs several seconds to reach its cruising speed.
         x: (B, n_steps) root x per step (m); v: (B, n_steps) forward velocity (m/s).
         t: (n_steps,) time (s).
         x_cycle: (B, n_cycles + 1) x at the cycle starts and at the end (m).
@@ -405,7 +430,7 @@ def swim_rollout(
             and applied to both arms.
         arm, crawl: designs; fluid: :class:`~ojax.Fluid` (``rho``, ``C_d``).
         period: duration of one stroke cycle (s).
-        n_cycles: number of cycles (>= 2; the first is the start-up and is not averaged).
+        n_cycles: number of cycles (>= 2); the speed is averaged over the second half.
         timestep: MuJoCo step (s); ``period / (n_ctrl timestep)`` must be an integer.
         n_ctrl: control samples per period.
         c_body: drag coefficient of the body along x.
@@ -454,7 +479,8 @@ def swim_rollout(
     )
     x_full = jnp.concatenate([jnp.zeros((x.shape[0], 1), x.dtype), x], axis=1)
     x_cycle = x_full[:, ::n_ctrl]
-    speed = (x_cycle[:, -1] - x_cycle[:, 1]) / ((n_cycles - 1) * period)
+    k0 = n_cycles // 2  # average over the second half of the run (past the start-up)
+    speed = (x_cycle[:, -1] - x_cycle[:, k0]) / ((n_cycles - k0) * period)
     dt_ctrl = period / n_ctrl
     return SwimRollout(
         speed=speed,

@@ -48,7 +48,7 @@ def crawl_study(
     """
     import matplotlib.pyplot as plt
 
-    from ojax.mjx.rollout import analytic_stride, crawl_rollout
+    from ojax.mjx.rollout import analytic_stride, crawl_rollout, no_slip_stride
 
     crawl = CrawlDesign() if crawl is None else crawl
     mus = np.array([0.1, 0.3, 0.5]) if quick else np.round(0.1 * np.arange(1, 6), 2)
@@ -57,6 +57,7 @@ def crawl_study(
     r = crawl_rollout(mt, ms, crawl, theta0=theta0, theta1=theta1, n_cycles=n_cycles)
     an = analytic_stride(mt, ms, crawl, theta0=theta0, theta1=theta1)
     stride = np.asarray(r.stride)
+    bound = no_slip_stride(crawl, theta0=theta0, theta1=theta1)
     rows = [
         "mu_toe,mu_sole,stride_mjx_mm,stride_analytic_printed_mm,stride_analytic_mirrored_mm,"
         "z_min_mm,ok"
@@ -68,6 +69,10 @@ def crawl_study(
         "analytic, rear leg mirrored (mm) |",
         "|---:|---:|---:|---:|---:|",
     ]
+    tail = (
+        f"\nNo-slip bound of the MJX model (change of the ankle distance): {bound * MM:.2f} mm "
+        "per cycle."
+    )
     for k in range(mt.shape[0]):
         rows.append(
             f"{mt[k]:.2f},{ms[k]:.2f},{stride[k] * MM:.4f},{an['printed'][k] * MM:.4f},"
@@ -79,13 +84,15 @@ def crawl_study(
         )
     out = Path(out)
     _write_text(out / "crawl_stride.csv", "\n".join(rows) + "\n")
-    _write_text(out / "crawl_stride.md", "\n".join(md) + "\n")
+    _write_text(out / "crawl_stride.md", "\n".join(md) + "\n" + tail + "\n")
 
     fig, ax = plt.subplots(1, 3, figsize=(14, 4))
     n = mus.shape[0]
+    h = 0.5 * (mus[1] - mus[0])
+    lim = float(np.max(np.abs(stride))) * MM
     im = ax[0].imshow(
-        (stride * MM).reshape(n, n).T, origin="lower", cmap="RdBu_r",
-        extent=[mus[0] - 0.05, mus[-1] + 0.05, mus[0] - 0.05, mus[-1] + 0.05],
+        (stride * MM).reshape(n, n).T, origin="lower", cmap="RdBu_r", vmin=-lim, vmax=lim,
+        extent=[mus[0] - h, mus[-1] + h, mus[0] - h, mus[-1] + h],
     )  # fmt: skip
     ax[0].set(xlabel="mu_toe", ylabel="mu_sole", title="MJX stride per cycle (mm)")
     fig.colorbar(im, ax=ax[0])
@@ -94,6 +101,8 @@ def crawl_study(
     ax[1].plot(dmu, an["printed"] * MM, "s", mfc="none", label="analytic (Eq. 15-16 printed)")
     ax[1].plot(dmu, an["mirrored"] * MM, "^", mfc="none", label="analytic (rear mirrored)")
     ax[1].axhline(0, color="k", lw=0.5)
+    ax[1].axhline(bound * MM, color="gray", ls="--", lw=0.8, label="MJX no-slip bound")
+    ax[1].axhline(-bound * MM, color="gray", ls="--", lw=0.8)
     ax[1].set(xlabel="mu_sole - mu_toe", ylabel="stride (mm / cycle)", title="stride")
     ax[1].legend(fontsize=8)
     for k in {int(np.argmax(stride)), int(np.argmin(stride)), int(np.argmin(np.abs(dmu)))}:
@@ -109,6 +118,7 @@ def crawl_study(
         "stride_mjx_mm": (stride * MM).tolist(),
         "stride_analytic_printed_mm": (an["printed"] * MM).tolist(),
         "stride_analytic_mirrored_mm": (an["mirrored"] * MM).tolist(),
+        "no_slip_bound_mm": bound * MM,
         "mu_toe": mt.tolist(),
         "mu_sole": ms.tolist(),
         "best": {
@@ -143,12 +153,12 @@ def swim_study(out: Path, quick: bool = False, arm: ArmDesign | None = None) -> 
     opt = ojax.optimize_gait(arm, steps=(40, 10) if quick else (200, 100), fluid=fluid)
     names = ["A* (plan_gait)", "A* avoid_contacts", "optimized (optimize_gait)"]
     gaits = [plan, plan_safe, opt.trajectory]
-    n_cycles = 3 if quick else 4
+    n_cycles = 8 if quick else 20  # the speed settles with a time constant of seconds
     r = swim_rollout(gaits, arm, fluid=fluid, period=DEFAULT_PERIOD, n_cycles=n_cycles)
     speed = np.asarray(r.speed)
     md = [
         f"Forward speed in MJX (blade-element paddles via xfrc_applied, surge only), "
-        f"period {DEFAULT_PERIOD} s, mean over cycles 2..{n_cycles}\n",
+        f"period {DEFAULT_PERIOD} s, mean over cycles {n_cycles // 2 + 1}..{n_cycles}\n",
         "| gait | speed (mm/s) | max joint tracking error (deg) |",
         "|---|---:|---:|",
     ]
