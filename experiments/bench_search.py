@@ -133,8 +133,12 @@ def bench_networkx(n, repeats, out):
 
 def bench_batch(n, batch, repeats, out):
     offsets, cost = random_grid(n, seed=2)
-    _, costs = random_grid(n, seed=3, batch=batch)
-    c, cs = jnp.asarray(cost), jnp.asarray(costs)
+    c = jnp.asarray(cost)
+    # the batch of cost arrays is drawn on the device (64 x 26 x 100^3 would be 7 GB on host)
+    lengths = jnp.asarray(np.linalg.norm(offsets, axis=1), jnp.float32).reshape(1, -1, 1, 1, 1)
+    u = jax.random.uniform(jax.random.key(3), (batch, len(offsets), n, n, n), jnp.float32, 1, 2)
+    cs = jax.block_until_ready(lengths * u)
+    del u
     rng = np.random.default_rng(4)
     starts = jnp.asarray(rng.integers(0, n, (batch, 3)), jnp.int32)
     goals = jnp.asarray(rng.integers(0, n, (batch, 3)), jnp.int32)
