@@ -25,6 +25,7 @@ COMMAND_MODULES = [
     "ojax.commands.gait",
     "ojax.commands.trajopt",
     "ojax.commands.robot",
+    "ojax.commands.arm_sweep",
 ]
 
 

@@ -90,6 +90,7 @@ def run_sweep(
     mesh: Mesh | None = None,
     progress: bool = True,
     desc: str = "sweep",
+    store=None,
 ) -> SweepResult:
     """Evaluate the per-design function ``fn`` over a batch of designs, chunked and sharded.
 
@@ -103,6 +104,11 @@ def run_sweep(
         mesh: 1-D mesh to shard over (default :func:`make_mesh`: all devices).
         progress: show a tqdm progress bar.
         desc: progress bar label.
+        store: optional ``store(n_chunks) -> ChunkStore`` factory (see
+            :mod:`ojax.chunkstore`); finished chunks are then saved as they complete and
+            skipped when the same sweep runs again, so an interrupted sweep resumes from
+            its last finished chunk with identical results (the chunk count, and so the
+            store's identity, depends on ``chunk`` and the device count).
 
     Returns:
         :class:`SweepResult` with ``outputs`` as NumPy arrays of leading size N.
@@ -138,13 +144,16 @@ def run_sweep(
 
         return jax.tree_util.tree_map(take, host)
 
+    starts = list(range(0, n, chunk))
+    # open the store before compiling: a wrong folder fails fast
+    chunks = store(len(starts)) if store is not None else None
     t0 = time.perf_counter()
     first = piece(0)
     compiled = batched.lower(first).compile()
     compile_s = time.perf_counter() - t0
 
-    starts = list(range(0, n, chunk))
-    results = []
+    results = {}  # chunk index -> NumPy outputs of that chunk
+    out_tree = jax.tree_util.tree_structure(jax.eval_shape(batched, first))
     bar = None
     if progress:
         from tqdm import tqdm
@@ -153,20 +162,32 @@ def run_sweep(
     t1 = time.perf_counter()
 
     def collect(pending):
-        out, size = pending
-        results.append(jax.tree_util.tree_map(lambda x: x[:size], _fetch(out)))
+        out, size, j = pending
+        results[j] = jax.tree_util.tree_map(lambda x: x[:size], _fetch(out))
+        if chunks is not None:  # a resume point: the chunk is on disk before we go on
+            leaves = jax.tree_util.tree_leaves(results[j])
+            chunks.save(j, {str(k): v for k, v in enumerate(leaves)})
         if bar is not None:
             bar.update(size)
 
     pending = None
     for j, s in enumerate(starts):
+        if chunks is not None and (done := chunks.load(j)) is not None:
+            results[j] = jax.tree_util.tree_unflatten(
+                out_tree, [done[str(k)] for k in range(out_tree.num_leaves)]
+            )
+            if bar is not None:
+                bar.update(min(chunk, n - s))
+            continue
         out = compiled(first if j == 0 else piece(s))  # async dispatch
         if pending is not None:
             collect(pending)  # copy the previous chunk back while this one runs
-        pending = (out, min(chunk, n - s))
-    collect(pending)
+        pending = (out, min(chunk, n - s), j)
+    if pending is not None:
+        collect(pending)
     if bar is not None:
         bar.close()
+    results = [results[j] for j in range(len(starts))]
     outputs = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *results)
     run_s = time.perf_counter() - t1
     return SweepResult(outputs, n, n_dev, chunk, compile_s, run_s)
