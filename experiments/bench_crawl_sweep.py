@@ -97,6 +97,8 @@ def numpy_objectives(d: dict, theta0=0.1, theta1=0.5, n_half=8, period=1.0, tau=
     ok = (
         np.all(Ff > 0)
         and np.all(Fr > 0)
+        and np.all(lf * np.cos(af) > 0)
+        and np.all(lr * np.cos(ar) > 0)
         and height <= 0.085
         and length <= 0.110
         and np.all(np.abs(np.roll(beta, -1) - beta) <= 0.25)

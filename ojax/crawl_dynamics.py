@@ -121,7 +121,8 @@ class CrawlCycle(NamedTuple):
         sway: vertical sway ``max y - min y`` (m), scalar.
         dy: CoG height change between the least and most bent state (m), scalar (Eq. 17).
         height, length: largest robot height and length over the cycle (m), scalars.
-        contact: both feet keep a positive normal force all cycle, scalar bool.
+        contact: both feet keep a positive normal force and both body ends stay above the
+            ground (``l cos alpha' > 0``) all cycle, scalar bool.
         converged: every body state converged, scalar bool.
         feasible: converged, contact, valid parameters and inside the envelope, scalar bool.
     """
@@ -246,7 +247,10 @@ def _cycle(st: BodyState, dT, d: CrawlDesign, g, tau, mirror_rear) -> CrawlCycle
     env = crawl_envelope(st, d)
     height = jnp.max(env.height)
     length = jnp.max(env.length)
-    contact = jnp.all(gr.F_front > 0) & jnp.all(gr.F_rear > 0)
+    ends_up = jnp.all(st.l_f * jnp.cos(st.alpha_f_eq) > 0) & jnp.all(
+        st.l_r * jnp.cos(st.alpha_r_eq) > 0
+    )
+    contact = jnp.all(gr.F_front > 0) & jnp.all(gr.F_rear > 0) & ends_up
     continuous = jnp.all(jnp.abs(jnp.roll(st.beta, -1) - st.beta) <= MAX_BETA_STEP)
     converged = jnp.all(st.converged) & continuous
     feasible = (
@@ -290,6 +294,9 @@ class CrawlObjectives(NamedTuple):
         height, length: largest robot size over the cycle (m).
         hold_min: smallest anchor-hold weight over the cycle.
         feasible: see :class:`CrawlCycle`.
+        converged, contact: the parts of ``feasible`` (see :class:`CrawlCycle`).
+        in_envelope: height <= MAX_HEIGHT and length <= MAX_LENGTH all cycle.
+        valid: the parameters lie in the ranges of :meth:`CrawlDesign.validate`.
     """
 
     stride: jax.Array
@@ -298,6 +305,10 @@ class CrawlObjectives(NamedTuple):
     length: jax.Array
     hold_min: jax.Array
     feasible: jax.Array
+    converged: jax.Array
+    contact: jax.Array
+    in_envelope: jax.Array
+    valid: jax.Array
 
 
 def crawl_objectives(
@@ -345,4 +356,8 @@ def crawl_objectives(
         length=z(c.length),
         hold_min=z(jnp.min(c.hold)),
         feasible=f,
+        converged=c.converged,
+        contact=c.contact,
+        in_envelope=(c.height <= MAX_HEIGHT) & (c.length <= MAX_LENGTH),
+        valid=params_valid(d),
     )

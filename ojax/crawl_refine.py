@@ -10,7 +10,7 @@ of :func:`ojax.crawl_objectives`, and the best feasible iterate of each design i
 
 from __future__ import annotations
 
-from functools import partial
+from functools import lru_cache, partial
 from typing import NamedTuple
 
 import jax
@@ -51,6 +51,48 @@ def _from_u(u, lo, hi):
     return lo + (hi - lo) * jax.nn.sigmoid(u)
 
 
+@lru_cache(maxsize=8)
+def _functions(theta0, theta1, n_half, period, margin, weight, lr):
+    """Jitted step / evaluation for one configuration (cached: compiled once per config)."""
+    theta = actuation_profile(theta0, theta1, n_half)
+    dT = period / (2 * n_half)
+    opt = optax.adam(lr)
+
+    def design_of(u, lo, hi):
+        return jax.tree_util.tree_map(_from_u, u, lo, hi)
+
+    def loss(u, lo, hi):
+        d = design_of(u, lo, hi)
+        c = crawl_cycle(theta, dT, d)
+        mg = d.mass * 9.8
+        f_min = jnp.minimum(c.F_R_front, c.F_R_rear).min()
+        pen = (
+            jax.nn.relu(c.height - (1 - margin) * MAX_HEIGHT) ** 2
+            + jax.nn.relu(c.length - (1 - margin) * MAX_LENGTH) ** 2
+            + (0.01 * jax.nn.relu(margin * mg - f_min)) ** 2
+        )
+        not_conv = 1.0 - c.converged.astype(c.stride.dtype)
+        return -c.stride + weight * pen + 0.01 * not_conv
+
+    def evaluate1(u, lo, hi):
+        return crawl_objectives(
+            design_of(u, lo, hi), theta0=theta0, theta1=theta1, n_half=n_half, period=period
+        )
+
+    evaluate = jax.jit(jax.vmap(evaluate1, in_axes=(0, None, None)))
+
+    @jax.jit
+    def step(u, state, lo, hi):
+        free = jax.tree_util.tree_map(lambda a, b: (b > a).astype(a.dtype), lo, hi)
+        g = jax.vmap(jax.grad(loss), in_axes=(0, None, None))(u, lo, hi)
+        g = jax.tree_util.tree_map(lambda gi, f: jnp.nan_to_num(gi) * f, g, free)
+        upd, state = opt.update(g, state, u)
+        u = optax.apply_updates(u, upd)
+        return u, state, jax.vmap(evaluate1, in_axes=(0, None, None))(u, lo, hi)
+
+    return opt, step, evaluate, jax.jit(design_of)
+
+
 def refine_designs(
     designs: CrawlDesign,
     lo: CrawlDesign,
@@ -82,56 +124,26 @@ def refine_designs(
     """
     if steps < 0:
         raise ValueError(f"steps must be >= 0 (valid range [0, inf)), got {steps}")
-    theta = actuation_profile(theta0, theta1, n_half)
-    dT = period / (2 * n_half)
+    opt, step, evaluate, design_of = _functions(
+        float(theta0), float(theta1), int(n_half), float(period), float(margin),
+        float(weight), float(lr),
+    )  # fmt: skip
     lo_b = jax.tree_util.tree_map(jnp.asarray, lo)
     hi_b = jax.tree_util.tree_map(jnp.asarray, hi)
-    free = jax.tree_util.tree_map(lambda a, b: (b > a).astype(jnp.asarray(a).dtype), lo_b, hi_b)
-
-    def design_of(u):
-        return jax.tree_util.tree_map(_from_u, u, lo_b, hi_b)
-
-    def loss(u):
-        d = design_of(u)
-        c = crawl_cycle(theta, dT, d)
-        mg = d.mass * 9.8
-        pen = (
-            jax.nn.relu(c.height - (1 - margin) * MAX_HEIGHT) ** 2
-            + jax.nn.relu(c.length - (1 - margin) * MAX_LENGTH) ** 2
-            + (0.01 * jax.nn.relu(margin * mg - jnp.minimum(c.F_R_front, c.F_R_rear).min())) ** 2
-        )
-        not_conv = 1.0 - c.converged.astype(c.stride.dtype)
-        return -c.stride + weight * pen + 0.01 * not_conv
-
-    def evaluate(u):
-        return crawl_objectives(
-            design_of(u), theta0=theta0, theta1=theta1, n_half=n_half, period=period
-        )
-
-    opt = optax.adam(lr)
-
-    @jax.jit
-    def step(u, state):
-        g = jax.vmap(jax.grad(loss))(u)
-        g = jax.tree_util.tree_map(lambda gi, f: jnp.nan_to_num(gi) * f, g, free)
-        upd, state = opt.update(g, state, u)
-        u = optax.apply_updates(u, upd)
-        return u, state, jax.vmap(evaluate)(u)
-
     u = jax.tree_util.tree_map(lambda x, a, b: _to_u(jnp.asarray(x), a, b), designs, lo_b, hi_b)
     state = opt.init(u)
-    ev0 = jax.jit(jax.vmap(evaluate))(u)
+    ev0 = evaluate(u, lo_b, hi_b)
     best_u, best_s = u, jnp.where(ev0.feasible, ev0.stride, -jnp.inf)
     hist = [np.asarray(ev0.stride)]
     for _ in range(int(steps)):
-        u, state, ev = step(u, state)
+        u, state, ev = step(u, state, lo_b, hi_b)
         s = jnp.where(ev.feasible, ev.stride, -jnp.inf)
         better = s > best_s
         best_u = jax.tree_util.tree_map(partial(jnp.where, better), u, best_u)
         best_s = jnp.where(better, s, best_s)
         hist.append(np.asarray(ev.stride))
-    best = design_of(best_u)
-    ev = jax.vmap(evaluate)(best_u)
+    best = design_of(best_u, lo_b, hi_b)
+    ev = evaluate(best_u, lo_b, hi_b)
     return Refinement(
         designs=jax.tree_util.tree_map(np.asarray, best),
         stride0=np.asarray(ev0.stride),

@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import scipy.optimize
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import ojax
@@ -115,6 +115,13 @@ def test_body_state_residuals_and_brentq(d, theta):
     s = ojax.body_state(jnp.float64(theta), design)
     ref = np_beta(theta, d)
     assert bool(s.converged)
+    # Eq. 9's arctan(n/m) equals arctan2 only while both body ends are above the ground
+    # (m > 0); below it the state is infeasible (crawl_cycle's contact mask)
+    m_ok = [np_leg(theta - b, d["h_f"], d["H_f"], d["b_f"], d["r_f"])[2] > 0 for b in (ref, s.beta)]
+    m_ok += [
+        np_leg(theta + b, d["h_r"], d["H_r"], d["b_r"], d["r_r"])[2] > 0 for b in (ref, s.beta)
+    ]
+    assume(all(m_ok))
     np.testing.assert_allclose(s.beta, ref, atol=1e-10)
     # Eq. 13 chord, Eq. 14 angle sums, Eq. 12 residual (direct form and NumPy form)
     np.testing.assert_allclose(s.chord, d["L"] / theta * np.sin(theta), rtol=1e-12)
@@ -173,6 +180,10 @@ def test_stride_gradient_matches_fd():
 @settings(max_examples=10, deadline=None)
 @given(d=designs, th=st.tuples(st.floats(0.05, 0.3), st.floats(0.35, 0.7)))
 def test_half_cycle_matches_numpy(d, th):
+    for t in th:  # both body ends above the ground (see test_body_state_residuals_and_brentq)
+        b = np_beta(t, d)
+        assume(np_leg(t - b, d["h_f"], d["H_f"], d["b_f"], d["r_f"])[2] > 0)
+        assume(np_leg(t + b, d["h_r"], d["H_r"], d["b_r"], d["r_r"])[2] > 0)
     hc = ojax.half_cycle_displacement(jnp.float64(th[0]), jnp.float64(th[1]), to_design(d))
     np.testing.assert_allclose(
         [hc.dx_1, hc.dx_2, hc.dy, hc.dy_printed], np_half_cycle(th[0], th[1], d), atol=1e-12

@@ -152,3 +152,28 @@ def test_cli_sweep_crawl(tmp_path):
         assert z["obj_stride"].shape == (400,) and z["pareto"].dtype == bool
     assert (tmp_path / "crawl_pareto.png").stat().st_size > 0
     assert main(["sweep", "crawl", "--theta0", "0.7", "--out", str(tmp_path)]) == 2
+
+
+def test_refinement_improves_stride_inside_box():
+    start = jax.tree_util.tree_map(lambda x: np.asarray(x)[None], ojax.CrawlDesign())
+    ref = ojax.refine_designs(start, SWEEP_LO, SWEEP_HI, steps=8)
+    assert bool(ref.feasible[0])
+    assert ref.stride[0] > 1.5 * ref.stride0[0] > 0
+    for f in ("h_f", "L", "mu_sole_f"):
+        v = float(np.asarray(getattr(ref.designs, f))[0])
+        assert float(getattr(SWEEP_LO, f)) <= v <= float(getattr(SWEEP_HI, f))
+    assert float(np.asarray(ref.designs.mass)[0]) == pytest.approx(0.1)  # fixed (lo == hi)
+    # the reported stride is the exact objective of the returned design
+    d = jax.tree_util.tree_map(lambda x: np.asarray(x)[0], ref.designs)
+    np.testing.assert_allclose(ojax.crawl_objectives(d).stride, ref.stride[0], rtol=1e-5)
+
+
+def test_cli_crawl_fig6(tmp_path):
+    from ojax.cli import main
+
+    assert main(["crawl", "--out", str(tmp_path)]) == 0
+    m = json.loads((tmp_path / "fig6_crawl.json").read_text())
+    assert m["mus"] == [0.1, 0.2, 0.3, 0.4, 0.5] and m["default_design"]["feasible"]
+    lo, hi = m["F_R_range_N"]["F_R_front"]
+    assert 0 < lo < 0.5 * 0.1 * 9.8 < hi  # forces straddle the static share m g / 2
+    assert (tmp_path / "fig6_crawl_forces.png").stat().st_size > 0

@@ -137,6 +137,12 @@ def run_crawl_experiment(
         "n_feasible": r.n_feasible,
         "n_infeasible": r.n - r.n_feasible,
         "n_pareto": int(r.pareto.sum()),
+        "n_infeasible_by_reason": {
+            "beta_not_converged": int(np.sum(~obj.converged)),
+            "foot_lift_off": int(np.sum(obj.converged & ~obj.contact)),
+            "outside_envelope": int(np.sum(obj.converged & ~obj.in_envelope)),
+            "invalid_parameters": int(np.sum(~obj.valid)),
+        },
         "n_devices": r.n_devices,
         "chunk": r.chunk,
         "compile_s": r.compile_s,
@@ -160,6 +166,10 @@ def _print_summary(m: dict) -> None:
         f"{m['n_feasible']} feasible, {m['n_infeasible']} infeasible (masked), "
         f"{m['n_pareto']} on the Pareto front; compile {m['compile_s']:.2f} s, "
         f"sweep {m['sweep_s']:.2f} s ({m['designs_per_s']:.3g} designs/s)"
+    )
+    print(
+        "  infeasible by reason (overlapping): "
+        + ", ".join(f"{k} {v}" for k, v in m["n_infeasible_by_reason"].items())
     )
     cols = ["h_f", "H_f", "b_f", "r_f", "h_r", "H_r", "b_r", "r_r", "L"]
     print("best designs (lengths in mm):")
