@@ -88,6 +88,15 @@ from ojax.trajopt import (
     optimize_gait_batch,
 )
 from ojax.trajopt import make_config as trajopt_config
+from ojax.trajopt_compare import (
+    Comparison,
+    compare_with_astar,
+    comparison_table,
+    gait_cycle_path,
+    gait_end_point,
+    stroke_endpoints,
+)
+from ojax.trajopt_compare import seed_path as trajopt_seed_path
 from ojax.workspace import Workspace, joint_axes, workspace
 
 __version__ = "0.1.0"

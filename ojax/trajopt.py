@@ -64,7 +64,8 @@ class TrajOptConfig(NamedTuple):
     metric: str = "impulse"
     scale: float = 1e-3
     pinned: bool = False
-    gtol: float = 1e-4
+    gtol: float = 1e-3
+    linesearch_steps: int = 8
 
 
 class Pin(NamedTuple):
@@ -179,7 +180,9 @@ def optimize_core(coef0, design, fluid, pin, cfg: TrajOptConfig) -> TrajOptResul
     (c, _, best), h_adam = jax.lax.scan(
         adam_step, (coef0, adam.init(coef0), best0), None, length=cfg.adam_steps
     )
-    lbfgs = optax.lbfgs(linesearch=optax.scale_by_zoom_linesearch(max_linesearch_steps=20))
+    lbfgs = optax.lbfgs(
+        linesearch=optax.scale_by_zoom_linesearch(max_linesearch_steps=cfg.linesearch_steps)
+    )
     vg_state = optax.value_and_grad_from_state(loss)
 
     def lbfgs_step(carry, _):
@@ -261,7 +264,7 @@ def _check_config(cfg: TrajOptConfig):
 
 def make_config(
     K=3, period=DEFAULT_PERIOD, m=64, steps=(200, 100), lr=0.05, reg=DEFAULT_REG,
-    metric="impulse", scale=None, pinned=False, gtol=1e-4,
+    metric="impulse", scale=None, pinned=False, gtol=1e-3,
 ) -> TrajOptConfig:  # fmt: skip
     """A validated :class:`TrajOptConfig`; ``steps`` is (adam, lbfgs) or a total (2/3 Adam)."""
     if isinstance(steps, int | np.integer):
@@ -290,7 +293,7 @@ def optimize_gait(
     scale: float | None = None,
     pin: Pin | None = None,
     key=None,
-    gtol: float = 1e-4,
+    gtol: float = 1e-3,
 ) -> TrajOptResult:
     """Optimize a smooth periodic stroke of one arm (Adam, then L-BFGS).
 
