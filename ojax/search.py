@@ -247,7 +247,9 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner):
     hops, buf, reached = _backtrack(pred, off, start, goal, found, max_len)
 
     def redo(state):
-        _, _, _, r = state
+        # The labels travel in the carry and are (formally) changed by the body: otherwise XLA
+        # hoists this loop-invariant work out of the loop and runs it even for 0 iterations.
+        d, _, _, _, r = state
         # tight edge u -> v = u + o: d[v] >= fl(d[u] + cost), evaluated at the destination v
         tight = [d >= _shift(d + edge_cost[k], o, jnp.inf) for k, o in enumerate(offsets)]
         # unit cost on tight edges u -> u + o (written at the source u)
@@ -257,11 +259,13 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner):
         unit = jnp.where(unit & jnp.isfinite(edge_cost), jnp.asarray(1, dtype), jnp.inf)
         _, r2, hop_pred = _fixed_point(unit, jnp.zeros((), dtype), d0, goal, offsets, inner)
         hops, buf, _ = _backtrack(hop_pred, off, start, goal, found, max_len)
-        return hops, buf, jnp.asarray(True), r + r2
+        # ``+ 0 * r`` keeps d loop-variant in XLA's eyes (x * 0.0 is not folded for floats)
+        return d + jnp.zeros((), d.dtype) * r.astype(d.dtype), hops, buf, jnp.asarray(True), r + r2
 
-    hops, buf, _, rounds = lax.while_loop(
-        lambda s: ~s[2], redo, (hops, buf, reached | ~found, rounds)
+    _, hops, buf, _, rounds = lax.while_loop(
+        lambda s: ~s[3], redo, (d, hops, buf, reached | ~found, rounds)
     )
+
     n_nodes = hops + 1
     length = jnp.where(found, jnp.minimum(n_nodes, max_len), 0).astype(jnp.int32)
     rows = jnp.arange(max_len)
