@@ -182,6 +182,7 @@ def run_arm_sweep(config: dict, store_dir=None, progress: bool = True, mesh=None
         progress=progress,
         desc="arm sweep",
         store=store,
+        batch_size=default_batch_size(),
     )
     rows = ArmSweepRow(*(np.asarray(v) for v in r.outputs))
     return ArmSweep(
@@ -193,6 +194,16 @@ def run_arm_sweep(config: dict, store_dir=None, progress: bool = True, mesh=None
         compile_s=r.compile_s,
         run_s=r.run_s,
     )
+
+
+def default_batch_size() -> int | None:
+    """Designs evaluated together per device: vmap on accelerators, one by one on CPU.
+
+    The A* search is a data-dependent while loop; vmapped, every design runs as many
+    relaxation rounds as the slowest one, which costs ~5x on CPU (measured, BENCHMARKS.md)
+    but pays on a GPU, where a batch fills the device.
+    """
+    return 1 if jax.default_backend() == "cpu" else None
 
 
 def design_values(designs: ArmDesign) -> dict:

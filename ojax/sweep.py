@@ -91,6 +91,7 @@ def run_sweep(
     progress: bool = True,
     desc: str = "sweep",
     store=None,
+    batch_size: int | None = None,
 ) -> SweepResult:
     """Evaluate the per-design function ``fn`` over a batch of designs, chunked and sharded.
 
@@ -109,6 +110,11 @@ def run_sweep(
             skipped when the same sweep runs again, so an interrupted sweep resumes from
             its last finished chunk with identical results (the chunk count, and so the
             store's identity, depends on ``chunk`` and the device count).
+        batch_size: designs evaluated together on each device. ``None`` vmaps the whole
+            chunk (best for closed-form models and on accelerators); ``k`` runs
+            ``lax.map(fn, batch_size=k)``, i.e. vmapped groups of k one after another —
+            ``1`` on CPU for models with data-dependent loops (the A* gait), whose vmapped
+            while loops run every design for as many rounds as the slowest one.
 
     Returns:
         :class:`SweepResult` with ``outputs`` as NumPy arrays of leading size N.
@@ -132,7 +138,14 @@ def run_sweep(
     chunk = -(-chunk // n_dev) * n_dev
     host = jax.tree_util.tree_map(np.asarray, designs)
     sharding = NamedSharding(mesh, PartitionSpec(axis))
-    batched = jax.jit(jax.vmap(fn), in_shardings=(sharding,), out_shardings=sharding)
+    if batch_size is not None and batch_size < 1:
+        raise ValueError(f"batch_size must be None or >= 1, got {batch_size}")
+    inner = (
+        jax.vmap(fn)
+        if batch_size is None
+        else (lambda ds: jax.lax.map(fn, ds, batch_size=None if batch_size == 1 else batch_size))
+    )
+    batched = jax.jit(inner, in_shardings=(sharding,), out_shardings=sharding)
 
     def piece(i):
         def take(x):
