@@ -214,8 +214,40 @@ def _backtrack(pred, off, start, goal, found, max_len):
     return hops, buf, jnp.all(node == start)
 
 
-@functools.partial(jax.jit, static_argnames=("offsets", "max_len", "inner"))
-def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner):
+def _backtrack_doubling(pred, off, start, goal, found, max_len):
+    """:func:`_backtrack` without a sequential loop (pointer doubling), for accelerators.
+
+    P[u] = predecessor of u (the start and nodes without one point to themselves, so the
+    start absorbs). Squaring P log2(N) times gives P^(2^j); the i-th node from the goal is
+    P^i(goal), assembled from the binary digits of i for all i < max_len at once.
+    """
+    shape = pred.shape
+    N = pred.size
+    ndim = len(shape)
+    dims = jnp.asarray(shape, jnp.int32)
+    coords = jnp.stack(jnp.unravel_index(jnp.arange(N, dtype=jnp.int32), shape), -1)
+    k = pred.reshape(-1).astype(jnp.int32)
+    prev = jnp.clip(coords - off[jnp.maximum(k, 0)], 0, dims - 1)
+    P = jnp.ravel_multi_index(tuple(prev.T), shape, mode="clip").astype(jnp.int32)
+    start_f = jnp.ravel_multi_index(tuple(start), shape, mode="clip").astype(jnp.int32)
+    goal_f = jnp.ravel_multi_index(tuple(goal), shape, mode="clip").astype(jnp.int32)
+    P = jnp.where(k < 0, jnp.arange(N, dtype=jnp.int32), P).at[start_f].set(start_f)
+    i = jnp.arange(max_len, dtype=jnp.int32)
+    node = jnp.full(max_len, goal_f, jnp.int32)
+    levels = max(int(np.ceil(np.log2(max(N, max_len, 2)))), 1)
+    for j in range(levels + 1):  # 2^levels >= N: enough to reach the start if it can be
+        if (1 << j) < max_len:
+            node = jnp.where((i >> j) & 1 == 1, P[node], node)
+        P = P[P]
+    reached = P[goal_f] == start_f
+    at_start = node == start_f
+    hops = jnp.where(at_start[-1], jnp.sum(~at_start), max_len).astype(jnp.int32)
+    buf = jnp.stack(jnp.unravel_index(node, shape), -1).astype(jnp.int32).reshape(max_len, ndim)
+    return hops, buf, reached & found
+
+
+@functools.partial(jax.jit, static_argnames=("offsets", "max_len", "inner", "extract"))
+def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner, extract):
     shape = edge_cost.shape[1:]
     ndim = len(shape)
     N = math.prod(shape)
@@ -244,7 +276,8 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner):
     # otherwise) find a fewest-hops path inside the tight subgraph, which contains the
     # acyclic history of the relaxation from start to goal: its hop labels strictly
     # decrease along tight predecessors.
-    hops, buf, reached = _backtrack(pred, off, start, goal, found, max_len)
+    backtrack = _backtrack if extract == "loop" else _backtrack_doubling
+    hops, buf, reached = backtrack(pred, off, start, goal, found, max_len)
 
     def redo(state):
         # The labels travel in the carry and are (formally) changed by the body: otherwise XLA
@@ -258,7 +291,7 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner):
         )
         unit = jnp.where(unit & jnp.isfinite(edge_cost), jnp.asarray(1, dtype), jnp.inf)
         _, r2, hop_pred = _fixed_point(unit, jnp.zeros((), dtype), d0, goal, offsets, inner)
-        hops, buf, _ = _backtrack(hop_pred, off, start, goal, found, max_len)
+        hops, buf, _ = backtrack(hop_pred, off, start, goal, found, max_len)
         # ``+ 0 * r`` keeps d loop-variant in XLA's eyes (x * 0.0 is not folded for floats)
         return d + jnp.zeros((), d.dtype) * r.astype(d.dtype), hops, buf, jnp.asarray(True), r + r2
 
@@ -295,6 +328,7 @@ def shortest_path(
     *,
     max_len: int | None = None,
     inner: int = 8,
+    extract: str = "auto",
 ) -> ShortestPath:
     """Exact shortest path between two grid points (Dijkstra optimum, A*-style pruning).
 
@@ -314,6 +348,9 @@ def shortest_path(
             smaller bound to save memory in large batches (``truncated`` flags overflow).
         inner: relaxation steps per convergence check (static, default 8); the search
             overshoots the converged state by fewer than ``inner`` steps.
+        extract: path read-back (static): ``"loop"`` (a sequential walk, one step per
+            hop; best on CPU), ``"doubling"`` (pointer doubling, log2(N) vectorized
+            gathers, no per-hop loop; best on accelerators) or ``"auto"`` (loop on CPU).
 
     Returns:
         :class:`ShortestPath` (``cost``, ``path``, ``length``, ``found``, ...).
@@ -352,6 +389,10 @@ def shortest_path(
                 raise ValueError(f"{name} must be an int array of shape ({ndim},), got {p_np!r}")
             if np.any(p_np < 0) or np.any(p_np >= np.asarray(shape)):
                 raise ValueError(f"{name} must lie in the grid [0, {shape}), got {p_np}")
+    if extract == "auto":
+        extract = "loop" if jax.default_backend() == "cpu" else "doubling"
+    if extract not in ("loop", "doubling"):
+        raise ValueError(f"extract must be 'auto', 'loop' or 'doubling', got {extract!r}")
     if int(inner) < 1:
         raise ValueError(f"inner must be >= 1, got {inner}")
     N = math.prod(shape)
@@ -394,6 +435,7 @@ def shortest_path(
         offsets=tuple(tuple(int(v) for v in o) for o in offs_in),
         max_len=max_len,
         inner=int(inner),
+        extract=extract,
     )
     if ndim == 1:
         res = res._replace(path=res.path[:, :1])

@@ -216,6 +216,7 @@ def test_float32_default():
         (dict(offsets=np.ones((3, 2), int)), "offsets"),
         (dict(heuristic=np.zeros((2, 2))), "heuristic"),
         (dict(max_len=0), "max_len"),
+        (dict(extract="bfs"), "extract"),
     ],
 )
 def test_bad_input_raises(kwargs, field):
@@ -238,3 +239,24 @@ def test_grid_offsets():
             assert np.all(np.abs(offs).max(1) == 1)
     with pytest.raises(ValueError, match="connectivity"):
         ojax.grid_offsets(3, 10)
+
+
+@pytest.mark.parametrize("max_len", [None, 3])
+def test_pointer_doubling_extraction_equals_loop(max_len):
+    rng = np.random.default_rng(7)
+    offsets = ojax.grid_offsets(3, 26)
+    for _ in range(4):
+        cost = rng.uniform(0.1, 2.0, (26, 5, 4, 3))
+        cost[rng.random(cost.shape) < 0.4] = np.inf
+        s, g = rng.integers(0, 3, 3), rng.integers(0, 3, 3)
+        a = ojax.shortest_path(cost, offsets, s, g, max_len=max_len, extract="loop")
+        b = ojax.shortest_path(cost, offsets, s, g, max_len=max_len, extract="doubling")
+        for f in ("cost", "path", "length", "found", "truncated"):
+            np.testing.assert_array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f)))
+    zero = np.zeros((8, 5, 6))
+    zero[:, 2, 1:] = np.inf
+    r = ojax.shortest_path(
+        zero, ojax.grid_offsets(2, 8), np.array([0, 5]), np.array([4, 5]), extract="doubling"
+    )
+    assert bool(r.found) and path_cost(zero, ojax.grid_offsets(2, 8), np.asarray(r.path),
+                                       int(r.length)) == 0.0  # fmt: skip
