@@ -18,39 +18,15 @@ from ojax.hydro import projected_area_from_normal
 from ojax.kinematics import arm_dh_table, arm_fk, dh_transform
 from ojax.plots import MM, plt, save_figure
 from ojax.swim_dynamics import paddle_force, paddle_state
-from ojax.trajectory import DEFAULT_PERIOD, evaluate, resample_closed_path, time_grid
+from ojax.trajectory import DEFAULT_PERIOD, evaluate, path_times, time_grid
 from ojax.workspace import Workspace
 
 STYLES = {"A* (grid)": ("k", "--"), "A* fitted (init)": ("0.5", ":")}
 
 
-def gait_samples(
-    q: np.ndarray, design: ArmDesign, fluid: Fluid | None = None, period: float = DEFAULT_PERIOD
-) -> dict:
-    """Per-sample paddle quantities of a closed joint loop q (M, 3) sampled evenly in time.
-
-    Velocities use periodic central differences of q (so it works for polylines resampled
-    at constant speed as well as for smooth strokes). Returns t (s), q (rad), position (m),
-    A_p (m^2), F_y (N).
-    """
-    fluid = Fluid() if fluid is None else fluid
-    q = np.asarray(q, dtype=np.float64)
-    m = len(q)
-    dt = period / m
-    qd = (np.roll(q, -1, 0) - np.roll(q, 1, 0)) / (2 * dt)
-    st = paddle_state(jnp.asarray(q), jnp.asarray(qd), design)
-    F = np.asarray(paddle_force(st.velocity, st.normal, design, fluid))
-    return {
-        "t": np.arange(m) * dt,
-        "q": q,
-        "position": np.asarray(st.position),
-        "area": np.asarray(projected_area_from_normal(st.normal, design.plate_area)),
-        "Fy": F[:, 1],
-    }
-
-
 def stroke_samples(coef, design, fluid=None, period=DEFAULT_PERIOD, m: int = 200) -> dict:
-    """:func:`gait_samples` of a smooth stroke, with exact (jvp) velocities."""
+    """Per-sample t (s), q (rad), position (m), A_p (m^2), F_y (N) of a smooth stroke
+    (exact jvp velocities)."""
     fluid = Fluid() if fluid is None else fluid
     tr = evaluate(coef, time_grid(m, period, jnp.result_type(coef)), design, period)
     st = paddle_state(tr.q, tr.qd, design)
@@ -64,9 +40,30 @@ def stroke_samples(coef, design, fluid=None, period=DEFAULT_PERIOD, m: int = 200
     }
 
 
-def polyline_samples(q_path, design, fluid=None, period=DEFAULT_PERIOD, m: int = 200) -> dict:
-    """:func:`gait_samples` of a grid polyline resampled at constant joint speed."""
-    return gait_samples(resample_closed_path(q_path, m, period), design, fluid, period)
+def polyline_samples(q_path, design, fluid=None, period=DEFAULT_PERIOD, m: int = 400) -> dict:
+    """Samples of a closed grid polyline run at constant joint speed (as
+    :func:`ojax.polyline_metrics`): q interpolated at m even times, q_dot the segment's
+    constant joint velocity (corners are not smoothed)."""
+    fluid = Fluid() if fluid is None else fluid
+    q_path = np.asarray(q_path, dtype=np.float64)
+    if np.allclose(q_path[0], q_path[-1]):
+        q_path = q_path[:-1]
+    loop = np.concatenate([q_path, q_path[:1]])
+    tp = np.concatenate([path_times(q_path, period), [period]])
+    t = (np.arange(m) + 0.5) * (period / m)
+    seg = np.clip(np.searchsorted(tp, t, side="right") - 1, 0, len(q_path) - 1)
+    u = ((t - tp[seg]) / (tp[seg + 1] - tp[seg]))[:, None]
+    q = loop[seg] + u * (loop[seg + 1] - loop[seg])
+    qd = (loop[seg + 1] - loop[seg]) / (tp[seg + 1] - tp[seg])[:, None]
+    st = paddle_state(jnp.asarray(q), jnp.asarray(qd), design)
+    F = np.asarray(paddle_force(st.velocity, st.normal, design, fluid))
+    return {
+        "t": t,
+        "q": q,
+        "position": np.asarray(st.position),
+        "area": np.asarray(projected_area_from_normal(st.normal, design.plate_area)),
+        "Fy": F[:, 1],
+    }
 
 
 def _style(name, i):
