@@ -83,7 +83,7 @@ def numpy_objectives(d: dict, theta0=0.1, theta1=0.5, n_half=8, period=1.0, tau=
         Ff = m / 2 * (ydd + G + s * xdd / mu_s)
         Fr = m / 2 * (ydd + G - s * xdd / mu_s)
         Fs, Fa = np.where(fa, Fr, Ff), np.where(fa, Ff, Fr)
-        return Ff, Fr, mu_a * Fa - (m * xdd + mu_s * Fs)
+        return Ff, Fr, mu_a * Fa - np.abs(m * xdd + mu_s * Fs)
 
     ydd = dd(Y, 0.0)
     _, _, xdd0 = traj(anc)
@@ -131,15 +131,8 @@ def main(argv=None) -> int:
     def fn(d):
         return ojax.crawl_objectives(d)
 
-    runs, compile_s = [], None
-    for _ in range(args.repeats):
-        r = ojax.run_sweep(fn, designs, chunk=chunk, progress=False)
-        compile_s = r.compile_s if compile_s is None else compile_s
-        runs.append(r.run_s)
-    jax_s = statistics.median(runs)
-    out = r.outputs
-
-    # baseline on a subset (the first baseline_n designs), repeated, median
+    # JAX sweep and the baseline (first baseline_n designs) alternate, repeat by repeat,
+    # so both see the same (shared-machine) load; medians of the repeats.
     n_b = min(args.baseline_n, args.n_designs)
     rows = [
         {
@@ -148,11 +141,16 @@ def main(argv=None) -> int:
         }
         for i in range(n_b)
     ]
-    base_runs, ref = [], None
-    for _ in range(max(1, min(args.repeats, 3))):
+    runs, base_runs, compile_s, ref = [], [], None, None
+    for _ in range(args.repeats):
+        r = ojax.run_sweep(fn, designs, chunk=chunk, progress=False)
+        compile_s = r.compile_s if compile_s is None else compile_s
+        runs.append(r.run_s)
         t = time.perf_counter()
         ref = [numpy_objectives(row) for row in rows]
         base_runs.append(time.perf_counter() - t)
+    jax_s = statistics.median(runs)
+    out = r.outputs
     base_per_design = statistics.median(base_runs) / n_b
     base_total = base_per_design * args.n_designs
 
@@ -180,6 +178,7 @@ def main(argv=None) -> int:
         "designs_per_s": args.n_designs / jax_s,
         "n_feasible": int(np.sum(out.feasible)),
         "baseline_n": n_b,
+        "baseline_runs_s": base_runs,
         "baseline_per_design_s": base_per_design,
         "baseline_extrapolated_s": base_total,
         "speedup": base_total / jax_s,

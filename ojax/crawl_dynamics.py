@@ -108,6 +108,8 @@ class CrawlCycle(NamedTuple):
 
     Attributes:
         theta: actuation samples (rad).
+        beta: chord inclination (rad), Eq. 12.
+        h_front, h_rear: body-end heights ``l cos alpha'`` above the ground (m).
         phase: 0 (front anchored) / 1 (rear anchored) of the step k -> k+1 (int32).
         x, y: CoG position (m); x relative to the start, y above the ground.
         xdd, ydd: CoG accelerations (m/s^2), Eq. 7.
@@ -128,6 +130,9 @@ class CrawlCycle(NamedTuple):
     """
 
     theta: jax.Array
+    beta: jax.Array
+    h_front: jax.Array
+    h_rear: jax.Array
     phase: jax.Array
     x: jax.Array
     y: jax.Array
@@ -158,7 +163,7 @@ def _forces(xdd, ydd, phase, d: CrawlDesign, g):
     F_anchor_R = jnp.where(front_anchor, gr.F_front, gr.F_rear)
     F_slide = mu_slide * F_slide_R  # kinetic friction on the sliding toe (backward)
     F_anchor = d.mass * xdd + F_slide  # Newton's x law: m xdd = F_anchor - F_slide
-    margin = mu_anchor * F_anchor_R - F_anchor
+    margin = mu_anchor * F_anchor_R - jnp.abs(F_anchor)  # static friction: |F| <= mu F_R
     F_F_front = jnp.where(front_anchor, F_anchor, F_slide)
     F_F_rear = jnp.where(front_anchor, F_slide, F_anchor)
     return gr, F_F_front, F_F_rear, margin
@@ -247,9 +252,9 @@ def _cycle(st: BodyState, dT, d: CrawlDesign, g, tau, mirror_rear) -> CrawlCycle
     env = crawl_envelope(st, d)
     height = jnp.max(env.height)
     length = jnp.max(env.length)
-    ends_up = jnp.all(st.l_f * jnp.cos(st.alpha_f_eq) > 0) & jnp.all(
-        st.l_r * jnp.cos(st.alpha_r_eq) > 0
-    )
+    h_front = st.l_f * jnp.cos(st.alpha_f_eq)
+    h_rear = st.l_r * jnp.cos(st.alpha_r_eq)
+    ends_up = jnp.all(h_front > 0) & jnp.all(h_rear > 0)
     contact = jnp.all(gr.F_front > 0) & jnp.all(gr.F_rear > 0) & ends_up
     continuous = jnp.all(jnp.abs(jnp.roll(st.beta, -1) - st.beta) <= MAX_BETA_STEP)
     converged = jnp.all(st.converged) & continuous
@@ -264,6 +269,9 @@ def _cycle(st: BodyState, dT, d: CrawlDesign, g, tau, mirror_rear) -> CrawlCycle
     dy = y[jnp.argmax(theta)] - y[jnp.argmin(theta)]
     return CrawlCycle(
         theta=theta,
+        beta=st.beta,
+        h_front=h_front,
+        h_rear=h_rear,
         phase=phase,
         x=x,
         y=y,

@@ -70,6 +70,10 @@ def _functions(theta0, theta1, n_half, period, margin, weight, lr):
             jax.nn.relu(c.height - (1 - margin) * MAX_HEIGHT) ** 2
             + jax.nn.relu(c.length - (1 - margin) * MAX_LENGTH) ** 2
             + (0.01 * jax.nn.relu(margin * mg - f_min)) ** 2
+            # stay inside the model's own feasibility: body ends >= 1 mm above the ground,
+            # beta 0.05 rad inside its bracket (legs within 90 deg of vertical)
+            + jax.nn.relu(1e-3 - jnp.minimum(c.h_front, c.h_rear).min()) ** 2
+            + (0.01 * jax.nn.relu(jnp.abs(c.beta) - (0.5 * jnp.pi - theta - 0.05)).max()) ** 2
         )
         not_conv = 1.0 - c.converged.astype(c.stride.dtype)
         return -c.stride + weight * pen + 0.01 * not_conv
@@ -105,7 +109,7 @@ def refine_designs(
     n_half: int = 8,
     period: float = 1.0,
     margin: float = 0.005,
-    weight: float = 1e3,
+    weight: float = 1e5,
 ) -> Refinement:
     """Maximize the stride of each design by Adam, inside the box and the envelope.
 
@@ -117,7 +121,8 @@ def refine_designs(
         lr: Adam learning rate (in the unconstrained ``u`` space).
         theta0, theta1, n_half, period: actuation, as in :func:`ojax.crawl_objectives`.
         margin: relative safety margin on the envelope and contact penalties.
-        weight: penalty weight (per m of stride).
+        weight: penalty weight (the penalties are squared violations in m, or N/100 for
+            the contact force; stride is in m).
 
     Returns:
         :class:`Refinement`.

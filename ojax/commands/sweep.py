@@ -139,7 +139,7 @@ def run_crawl_experiment(
         "n_pareto": int(r.pareto.sum()),
         "n_infeasible_by_reason": {
             "beta_not_converged": int(np.sum(~obj.converged)),
-            "foot_lift_off": int(np.sum(obj.converged & ~obj.contact)),
+            "lift_off_or_end_below_ground": int(np.sum(obj.converged & ~obj.contact)),
             "outside_envelope": int(np.sum(obj.converged & ~obj.in_envelope)),
             "invalid_parameters": int(np.sum(~obj.valid)),
         },
