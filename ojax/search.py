@@ -309,6 +309,39 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner, ex
     return ShortestPath(cost, path, length, found, found & (n_nodes > max_len), rounds)
 
 
+@functools.partial(jax.custom_vjp, nondiff_argnums=(4,))
+def _shortest_path_vjp(edge_cost, start, goal, h, static):
+    offsets, max_len, inner, extract = static
+    return _shortest_path_jit(
+        edge_cost, start, goal, h, offsets=offsets, max_len=max_len, inner=inner, extract=extract
+    )
+
+
+def _sp_fwd(edge_cost, start, goal, h, static):
+    res = _shortest_path_vjp(edge_cost, start, goal, h, static)
+    return res, (res, edge_cost, start, goal, h)
+
+
+def _sp_bwd(static, saved, g):
+    """d cost / d edge_cost[k][u] = 1 on each edge of the returned path (the optimum is
+    piecewise linear in the costs; at ties this is one valid subgradient). Edges missing
+    from a truncated path get no gradient."""
+    res, edge_cost, start, goal, h = saved
+    shape, dtype = edge_cost.shape, edge_cost.dtype
+    offsets = jnp.asarray(static[0], jnp.int32)
+    steps = res.path[1:] - res.path[:-1]  # (max_len - 1, ndim)
+    k = jnp.argmax(jnp.all(steps[:, None, :] == offsets[None], axis=-1), axis=-1)
+    valid = (jnp.arange(steps.shape[0]) < res.length - 1) & res.found
+    gc = jnp.where(valid, g.cost, 0).astype(dtype)
+    src = tuple(res.path[:-1].T)
+    grad = jnp.zeros(shape, dtype).at[(k,) + src].add(gc)
+    f0 = jax.dtypes.float0
+    return grad, np.zeros(start.shape, f0), np.zeros(goal.shape, f0), jnp.zeros_like(h)
+
+
+_shortest_path_vjp.defvjp(_sp_fwd, _sp_bwd)
+
+
 def _concrete(x) -> np.ndarray | None:
     """NumPy value of ``x`` when it is concrete (not traced), else None."""
     if isinstance(x, jax.core.Tracer):
@@ -427,16 +460,8 @@ def shortest_path(
         cost_in = jnp.full((1,) + cost_in.shape[1:], jnp.inf, cost_in.dtype)
         offs_in = np.zeros((1, offs_in.shape[1]), np.int64)
         offs_in[0, 0] = 1
-    res = _shortest_path_jit(
-        cost_in,
-        start,
-        goal,
-        h,
-        offsets=tuple(tuple(int(v) for v in o) for o in offs_in),
-        max_len=max_len,
-        inner=int(inner),
-        extract=extract,
-    )
+    static = (tuple(tuple(int(v) for v in o) for o in offs_in), max_len, int(inner), extract)
+    res = _shortest_path_vjp(cost_in, jnp.asarray(start), jnp.asarray(goal), h, static)
     if ndim == 1:
         res = res._replace(path=res.path[:, :1])
     return res

@@ -227,3 +227,15 @@ def test_cli_gait_writes_figure_and_json(tmp_path):
     with pytest.raises(SystemExit) as e:
         main(["gait", "--n", "2"])
     assert e.value.code == 2
+
+
+def test_strength_gradient_wrt_design_matches_fd(plan4):
+    design, plan = plan4
+
+    def f(L_p):
+        return ojax.plan_gait(design.replace(L_p=L_p), n=4).thrust.strength
+
+    g = float(jax.grad(f)(design.L_p))
+    eps = 1e-7  # small enough that the planned strokes do not switch
+    fd = (float(f(design.L_p + eps)) - float(f(design.L_p - eps))) / (2 * eps)
+    np.testing.assert_allclose(g, fd, rtol=1e-6)

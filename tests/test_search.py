@@ -260,3 +260,26 @@ def test_pointer_doubling_extraction_equals_loop(max_len):
     )
     assert bool(r.found) and path_cost(zero, ojax.grid_offsets(2, 8), np.asarray(r.path),
                                        int(r.length)) == 0.0  # fmt: skip
+
+
+def test_gradient_of_cost_matches_central_differences():
+    rng = np.random.default_rng(11)
+    offsets = ojax.grid_offsets(2, 8)
+    cost = rng.uniform(0.5, 1.5, (8, 5, 5))
+    s, g = np.array([0, 0]), np.array([4, 3])
+
+    def f(c):
+        return ojax.shortest_path(c, offsets, s, g).cost
+
+    grad = np.asarray(jax.grad(f)(jnp.asarray(cost)))
+    r = ojax.shortest_path(cost, offsets, s, g)
+    assert grad.sum() == int(r.length) - 1 and set(np.unique(grad)) <= {0.0, 1.0}
+    eps = 1e-6
+    on = np.argwhere(grad == 1.0)[:3]
+    off = np.argwhere(grad == 0.0)[rng.choice(int((grad == 0).sum()), 5, replace=False)]
+    for idx in map(tuple, np.concatenate([on, off])):
+        cp, cm = cost.copy(), cost.copy()
+        cp[idx] += eps
+        cm[idx] -= eps
+        fd = (float(f(cp)) - float(f(cm))) / (2 * eps)
+        np.testing.assert_allclose(grad[idx], fd, atol=1e-6)
