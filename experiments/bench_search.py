@@ -207,11 +207,20 @@ def main() -> None:
         "dtype": "float32",
         "repeats": a.repeats,
     }
-    bench_single(n_single, a.repeats, out)
-    if not a.gpu:
-        bench_networkx(8 if a.quick else 24, a.repeats, out)
-    bench_batch(n_batch, 8 if a.quick else 64, a.repeats, out)
-    bench_gait(8 if a.quick else 32, a.repeats, out)
+    runs = [
+        ("single", lambda: bench_single(n_single, a.repeats, out)),
+        ("networkx", lambda: bench_networkx(8 if a.quick else 24, a.repeats, out)),
+        ("batch", lambda: bench_batch(n_batch, 8 if a.quick else 64, a.repeats, out)),
+        ("plan_gait", lambda: bench_gait(8 if a.quick else 32, a.repeats, out)),
+    ]
+    for name, fn in runs:
+        if a.gpu and name == "networkx":
+            continue  # a host-only peer; its CPU number is in the CPU run
+        try:  # one failing section (e.g. out of memory) must not lose the others
+            fn()
+        except Exception as e:  # noqa: BLE001
+            out[name] = {"error": f"{type(e).__name__}: {str(e)[:500]}"}
+            print(f"[{name}] failed: {out[name]['error']}")
     d = os.path.dirname(os.path.abspath(a.json))
     os.makedirs(d, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
