@@ -256,3 +256,12 @@ def test_bracketed_root_unbracketed_is_masked():
     assert np.all(np.isfinite(np.asarray(r.x)))
     g = jax.grad(lambda c: bracketed_root(_cubic, 0.0, 1.0, (c,)).x)(10.0)
     assert float(g) == 0.0
+
+
+def test_mirror_reading_makes_halves_equal_for_symmetric_design():
+    d = ojax.CrawlDesign().astype(jnp.float64)
+    printed = ojax.half_cycle_displacement(0.1, 0.5, d)
+    mirror = ojax.half_cycle_displacement(0.1, 0.5, d, mirror_rear=True)
+    np.testing.assert_allclose(mirror.dx_1, printed.dx_1, rtol=1e-14)  # front terms unchanged
+    np.testing.assert_allclose(mirror.dx_2, mirror.dx_1, rtol=1e-12)  # mirror symmetry
+    assert float(mirror.dx_1 + mirror.dx_2) > 5 * float(printed.dx_1 + printed.dx_2)

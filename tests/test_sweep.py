@@ -177,3 +177,22 @@ def test_cli_crawl_fig6(tmp_path):
     lo, hi = m["F_R_range_N"]["F_R_front"]
     assert 0 < lo < 0.5 * 0.1 * 9.8 < hi  # forces straddle the static share m g / 2
     assert (tmp_path / "fig6_crawl_forces.png").stat().st_size > 0
+
+
+def test_register_sweep_hook_adds_a_subcommand():
+    from ojax.cli import main
+    from ojax.commands import sweep as sweep_cmd
+
+    calls = []
+
+    def configure(p):
+        p.add_argument("--n", type=int, default=3)
+        p.set_defaults(func=lambda args: calls.append(args.n) or 0)
+
+    sweep_cmd.register_sweep("dummy_test", configure, help="test only")
+    try:
+        with pytest.raises(ValueError, match="already registered"):
+            sweep_cmd.register_sweep("dummy_test", configure)
+        assert main(["sweep", "dummy_test", "--n", "7"]) == 0 and calls == [7]
+    finally:
+        sweep_cmd._SWEEPS.pop("dummy_test", None)
