@@ -52,7 +52,8 @@ class ShortestPath(NamedTuple):
         found: () bool, the goal is reachable (``cost`` finite).
         truncated: () bool, the optimal path has more than ``max_len`` nodes; ``path``
             then holds its last ``max_len`` nodes (ending at the goal).
-        rounds: () int32 relaxation rounds run (diagnostic).
+        rounds: () int32 Jacobi steps run (diagnostic; a multiple of ``inner``, plus the
+            steps of the zero-cost-tie fallback when it ran).
     """
 
     cost: Array
