@@ -151,6 +151,15 @@ def main(argv=None) -> int:
         base_runs.append(time.perf_counter() - t)
     jax_s = statistics.median(runs)
     out = r.outputs
+    # the same sweep with the closed-form beta (MODEL.md), same load conditions
+    closed_runs = []
+    for _ in range(args.repeats):
+        rc = ojax.run_sweep(
+            lambda d: ojax.crawl_objectives(d, solver="closed"), designs, chunk=chunk,
+            progress=False,
+        )  # fmt: skip
+        closed_runs.append(rc.run_s)
+    closed_same = bool(np.array_equal(rc.outputs.feasible, out.feasible))
     base_per_design = statistics.median(base_runs) / n_b
     base_total = base_per_design * args.n_designs
 
@@ -177,6 +186,11 @@ def main(argv=None) -> int:
         "design_sampling_s": sample_s,
         "designs_per_s": args.n_designs / jax_s,
         "n_feasible": int(np.sum(out.feasible)),
+        "closed_form_sweep_s_median": statistics.median(closed_runs),
+        "closed_form_sweep_s_runs": closed_runs,
+        "closed_form_compile_s": rc.compile_s,
+        "closed_form_same_feasible": closed_same,
+        "closed_form_max_abs_stride_diff_m": float(np.max(np.abs(rc.outputs.stride - out.stride))),
         "baseline_n": n_b,
         "baseline_runs_s": base_runs,
         "baseline_per_design_s": base_per_design,

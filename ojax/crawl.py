@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 
 from ojax.design import CrawlDesign
-from ojax.rootfind import bracketed_root
+from ojax.rootfind import RootResult, bracketed_root
 
 #: Envelope of the robot (Fig. 5): maximum height and length (m).
 MAX_HEIGHT = 0.085
@@ -190,13 +190,25 @@ def beta_bracket(theta):
     return -(half - eps), half - eps
 
 
-def _body_state_scalar(theta, design, beta0, max_iter):
+#: beta solvers of :func:`body_state`: the contract's iterative root finder, or the closed form.
+SOLVERS = ("newton", "closed")
+
+
+def _body_state_scalar(theta, design, beta0, max_iter, solver="newton"):
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
     lo, hi = beta_bracket(theta)
     valid = (lo < hi) & jnp.isfinite(theta)
     lo_ = jnp.where(valid, lo, -0.1)
     hi_ = jnp.where(valid, hi, 0.1)
     P, Q = beta_coefficients(theta, design)
-    root = bracketed_root(_residual_flat, lo_, hi_, (P, Q), x0=beta0, max_iter=max_iter)
+    if solver == "newton":
+        root = bracketed_root(_residual_flat, lo_, hi_, (P, Q), x0=beta0, max_iter=max_iter)
+    else:
+        b = jnp.arctan2(-Q * jnp.sign(P), jnp.abs(P))
+        inside = (P != 0) & (b > lo_) & (b < hi_)
+        b = jnp.where(inside, b, jnp.clip(beta0, lo_, hi_))
+        root = RootResult(b, inside, jnp.int32(0), _residual_flat(b, P, Q))
     beta = root.x
     alpha_f, alpha_r, ef, er = _legs(beta, theta, design)
     return BodyState(
@@ -214,7 +226,9 @@ def _body_state_scalar(theta, design, beta0, max_iter):
     )
 
 
-def body_state(theta, design: CrawlDesign, *, beta0=None, max_iter: int = 40) -> BodyState:
+def body_state(
+    theta, design: CrawlDesign, *, beta0=None, max_iter: int = 40, solver: str = "newton"
+) -> BodyState:
     """Body state at circumference angle ``theta`` (Eqs. 8-14).
 
     Solves Eq. 12 (chord form) with Eq. 14 for ``beta`` by a bracketed safeguarded
@@ -229,6 +243,9 @@ def body_state(theta, design: CrawlDesign, *, beta0=None, max_iter: int = 40) ->
         design: :class:`ojax.CrawlDesign`.
         beta0: initial guess for beta (default 0, the symmetric state).
         max_iter: iteration bound of the root finder.
+        solver: ``"newton"`` (default; bracketed safeguarded Newton with implicit-diff
+            derivatives) or ``"closed"`` (``arctan(-Q/P)``, :func:`beta_closed_form`; the
+            same root, masked the same way).
 
     Returns:
         :class:`BodyState` with theta's shape.
@@ -251,12 +268,14 @@ def body_state(theta, design: CrawlDesign, *, beta0=None, max_iter: int = 40) ->
     flat_design = jax.tree_util.tree_unflatten(
         jax.tree_util.tree_structure(design), [x.reshape(-1) for x in leaves]
     )
-    fn = jax.vmap(lambda t, dd, b0: _body_state_scalar(t, dd, b0, max_iter))
+    fn = jax.vmap(lambda t, dd, b0: _body_state_scalar(t, dd, b0, max_iter, solver))
     out = fn(theta.reshape(-1), flat_design, beta0.astype(dtype).reshape(-1))
     return BodyState(*(x.reshape(shape) for x in out))
 
 
-def body_path(theta, design: CrawlDesign, *, max_iter: int = 40) -> BodyState:
+def body_path(
+    theta, design: CrawlDesign, *, max_iter: int = 40, solver: str = "newton"
+) -> BodyState:
     """Body states along a path of angles ``theta`` (K,), each root warm-started from
     the previous one (``lax.scan``), so the path follows one continuous branch of Eq. 12.
 
@@ -264,6 +283,7 @@ def body_path(theta, design: CrawlDesign, *, max_iter: int = 40) -> BodyState:
         theta: (K,) body angles (rad).
         design: :class:`ojax.CrawlDesign` with scalar leaves.
         max_iter: iteration bound of each root solve.
+        solver: see :func:`body_state`.
 
     Returns:
         :class:`BodyState` with fields of shape (K,).
@@ -275,7 +295,7 @@ def body_path(theta, design: CrawlDesign, *, max_iter: int = 40) -> BodyState:
     design = design.astype(dtype)
 
     def step(beta_prev, th):
-        st = _body_state_scalar(th, design, beta_prev, max_iter)
+        st = _body_state_scalar(th, design, beta_prev, max_iter, solver)
         return jnp.where(st.converged, st.beta, beta_prev), st
 
     _, states = jax.lax.scan(step, jnp.zeros((), dtype), theta.astype(dtype))

@@ -329,6 +329,7 @@ def crawl_objectives(
     tau=0.02,
     mirror_rear: bool = False,
     max_iter: int = 40,
+    solver: str = "newton",
 ) -> CrawlObjectives:
     """Stride and sway of a design under the cosine actuation theta0 -> theta1 -> theta0.
 
@@ -341,6 +342,7 @@ def crawl_objectives(
         period: cycle period (s); default 1 s (MODEL.md).
         tau, mirror_rear: see :func:`crawl_cycle`.
         max_iter: iteration bound of each beta solve.
+        solver: ``"newton"`` or ``"closed"``, see :func:`ojax.body_state`.
 
     Returns:
         :class:`CrawlObjectives`.
@@ -348,7 +350,7 @@ def crawl_objectives(
     theta = actuation_profile(theta0, theta1, n_half)
     d = design.astype(jnp.result_type(theta, *jax.tree_util.tree_leaves(design)))
     # The profile is symmetric: solve the n_half + 1 distinct states once, then mirror.
-    half = body_path(theta[: n_half + 1].astype(d.L.dtype), d, max_iter=max_iter)
+    half = body_path(theta[: n_half + 1].astype(d.L.dtype), d, max_iter=max_iter, solver=solver)
     idx = jnp.concatenate([jnp.arange(n_half + 1), jnp.arange(n_half - 1, 0, -1)])
     st = jax.tree_util.tree_map(lambda x: x[idx], half)
     c = _cycle(st, period / (2 * n_half), d, G, tau, mirror_rear)

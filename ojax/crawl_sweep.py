@@ -76,6 +76,7 @@ def run_crawl_sweep(
     hi: CrawlDesign = SWEEP_HI,
     mesh=None,
     progress: bool = True,
+    solver: str = "newton",
 ) -> CrawlSweep:
     """Sweep ``n_designs`` random designs (uniform in the box ``[lo, hi]``).
 
@@ -89,6 +90,7 @@ def run_crawl_sweep(
         lo, hi: the sweep box.
         mesh: device mesh (default all devices).
         progress: tqdm bar.
+        solver: beta solver, ``"newton"`` (default) or ``"closed"`` (see :func:`ojax.body_state`).
 
     Returns:
         :class:`CrawlSweep`.
@@ -104,6 +106,8 @@ def run_crawl_sweep(
         )
     if n_half < 2:
         raise ValueError(f"n_half must be >= 2 (valid range [2, inf)), got {n_half}")
+    if solver not in ("newton", "closed"):
+        raise ValueError(f"solver must be 'newton' or 'closed', got {solver!r}")
     if period <= 0:
         raise ValueError(f"period must be > 0 s (valid range (0, inf)), got {period}")
     designs = uniform_batch(lo, hi, n_designs, seed)
@@ -113,6 +117,7 @@ def run_crawl_sweep(
         theta1=np.float32(theta1),
         n_half=n_half,
         period=np.float32(period),
+        solver=solver,
     )
     res = run_sweep(fn, designs, chunk=chunk, mesh=mesh, progress=progress, desc="crawl sweep")
     obj = res.outputs

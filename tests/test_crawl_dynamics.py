@@ -130,3 +130,17 @@ def test_cycle_stride_gradient_matches_fd():
             - float(stride(d.replace(**{f: jnp.float64(x0 - e)})))
         ) / (2 * e)
         np.testing.assert_allclose(getattr(g, f), ref, rtol=1e-5, atol=1e-10)
+
+
+def test_closed_form_solver_equals_newton_with_gradients():
+    d = ojax.CrawlDesign().astype(jnp.float64).replace(h_f=jnp.float64(0.019))
+    bad = d.replace(h_f=jnp.float64(0.06))  # no root inside the bracket
+    batch = jax.tree_util.tree_map(lambda *x: jnp.stack(x), d, bad)
+    on = jax.vmap(lambda dd: ojax.crawl_objectives(dd, solver="newton"))(batch)
+    oc = jax.vmap(lambda dd: ojax.crawl_objectives(dd, solver="closed"))(batch)
+    np.testing.assert_array_equal(np.asarray(on.feasible), np.asarray(oc.feasible))
+    np.testing.assert_allclose(oc.stride, on.stride, rtol=1e-10, atol=1e-14)
+    gn = jax.grad(lambda dd: ojax.crawl_objectives(dd, solver="newton").stride)(d)
+    gc = jax.grad(lambda dd: ojax.crawl_objectives(dd, solver="closed").stride)(d)
+    for name in ("h_f", "L", "b_r"):
+        np.testing.assert_allclose(getattr(gc, name), getattr(gn, name), rtol=1e-8)

@@ -62,6 +62,7 @@ def run_crawl_experiment(
     refine_k: int = 4,
     refine_steps: int = 100,
     progress: bool = True,
+    solver: str = "newton",
 ) -> dict:
     """Crawl sweep + Pareto plot + best-design table + friction finding + refinement.
 
@@ -94,6 +95,7 @@ def run_crawl_experiment(
         n_half=n_half,
         period=period,
         progress=progress,
+        solver=solver,
     )
     obj = r.objectives
     arrays = {f"design_{f}": np.asarray(getattr(r.designs, f)) for f in FIELDS}
@@ -149,6 +151,7 @@ def run_crawl_experiment(
         "sweep_s": r.run_s,
         "designs_per_s": r.n / r.run_s,
         "actuation": {"theta0": theta0, "theta1": theta1, "n_half": n_half, "period": period},
+        "solver": solver,
         "best": table,
         "friction_finding": finding,
         "refinement": refinement,
@@ -219,6 +222,12 @@ def _configure_crawl(p) -> None:
     p.add_argument("--refine-k", type=int, default=4, help="best designs to refine (0: none)")
     p.add_argument("--refine-steps", type=int, default=100, help="Adam steps of the refinement")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--solver",
+        choices=("newton", "closed"),
+        default="newton",
+        help="beta solver: implicit-diff Newton (default) or the closed form (same root)",
+    )
 
     def run(args) -> int:
         run_crawl_experiment(
@@ -234,6 +243,7 @@ def _configure_crawl(p) -> None:
             refine_k=args.refine_k,
             refine_steps=args.refine_steps,
             progress=not args.no_progress,
+            solver=args.solver,
         )
         return 0
 
