@@ -15,6 +15,7 @@ D64 = ojax.ArmDesign().astype(jnp.float64)
 F64 = ojax.Fluid().astype(jnp.float64)
 K, M = 2, 24
 STEPS = (60, 30)
+PAPER_K, PAPER_REG = 6, 1e-3  # the pinned paper-metric runs
 REOPT = 60  # warm-started L-BFGS steps (one compiled configuration for all re-optimizations)
 REG = 1.0
 
@@ -169,7 +170,10 @@ def test_optimized_no_worse_than_init_within_limits_and_deterministic():
 def test_pinned_start_and_end_points_are_exact():
     qs, qe = np.array([1.2, 0.0, 1.2]), np.array([1.02, 1.2, 0.0])
     pin = to.make_pin(jnp.asarray(qs), jnp.asarray(qe), 0.4, D64)
-    r = opt(init=jnp.asarray(seed_coef(5)), pin=pin, metric="paper")
+    init = np.random.default_rng(5).normal(size=(2 * PAPER_K + 1, 3))
+    # the configuration of the pinned run of compare_with_astar (one compilation for both)
+    r = opt(init=jnp.asarray(init), pin=pin, metric="paper", K=PAPER_K, m=8 * PAPER_K,
+            reg=PAPER_REG)  # fmt: skip
     T = jnp.array([0.0, 0.4, 1.0])
     q = np.asarray(ojax.evaluate_trajectory(r.coef, T, D64, 1.0).q)
     np.testing.assert_allclose(q[0], qs, atol=1e-9)
@@ -273,8 +277,9 @@ def test_against_the_astar_gait_on_the_same_metrics():
     assert bool(plan.found)
     q_path, q_end = tc.gait_cycle_path(plan), tc.gait_end_point(plan)
     c = tc.compare_with_astar(
-        D64, q_path, F64, q_end=q_end, K=K, steps=STEPS, m=M, reg=REG, paper_K=6
-    )
+        D64, q_path, F64, q_end=q_end, K=K, steps=STEPS, m=M, reg=REG, paper_reg=PAPER_REG,
+        paper_K=PAPER_K,
+    )  # fmt: skip
     # the A* polyline scored by the paper's node rule is the planner's own net strength
     np.testing.assert_allclose(c.astar.paper_net, plan.net_strength, rtol=1e-9)
     # pinned: the smooth stroke passes through the A* start and end points
