@@ -126,3 +126,28 @@ def test_bad_input_raises_value_error():
         ojax.fit_trajectory(jnp.zeros((3, 3)), jnp.zeros(3), D64, 3)
     with pytest.raises(ValueError, match="distinct"):
         tj.path_times(np.zeros((3, 3)))
+
+
+def test_stroke_gif_frames_come_from_the_fk(tmp_path):
+    from PIL import Image
+
+    from ojax import trajopt_plots as tp
+
+    coef = jnp.asarray(_coef(11, 2, 1.0))
+    q = ojax.evaluate_trajectory(coef, jnp.array([0.1, 0.6]), D64).q
+    for qi in np.asarray(q):
+        pts = tp.arm_points(qi, D64)  # chained DH frames (Eq. 19) drawn in the GIF
+        assert pts.shape == (7, 3)
+        np.testing.assert_allclose(pts[-1], ojax.arm_fk(jnp.asarray(qi), D64)[:3, 3], atol=1e-12)
+    path = tp.animate_stroke(coef, D64, tmp_path / "s.gif", frames=4, dpi=30)
+    with Image.open(path) as im:
+        assert im.n_frames == 4
+
+
+def test_cli_rejects_bad_arguments_with_exit_2(capsys):
+    from ojax.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["trajopt", "--K", "0"])
+    assert e.value.code == 2
+    assert "--K" in capsys.readouterr().err

@@ -47,8 +47,9 @@ def astar_cycle(design: ArmDesign, n: int):
 
 
 def run(
-    out: Path, n: int = 21, K: int = 3, steps=(200, 100), design_steps: int = 8, gif: bool = True
-) -> dict:
+    out: Path, n: int = 21, K: int = 3, steps=(200, 100), design_steps: int = 8, gif: bool = True,
+    paper_K: int = 10,
+) -> dict:  # fmt: skip
     """Compare, optimize, differentiate and plot for the default design; return metrics."""
     from ojax import trajopt_plots as tp
 
@@ -58,7 +59,7 @@ def run(
     q_path, q_end, source = astar_cycle(design, n)
     t_plan = time.perf_counter() - t0
     t0 = time.perf_counter()
-    cmp = compare_with_astar(design, q_path, fluid, q_end=q_end, K=K, steps=steps)
+    cmp = compare_with_astar(design, q_path, fluid, q_end=q_end, K=K, steps=steps, paper_K=paper_K)
     t_opt = time.perf_counter() - t0
     table = comparison_table(cmp, fluid)
     print(f"gait source: {source}; {len(q_path)} grid vertices; planning {t_plan:.1f} s")
@@ -153,5 +154,5 @@ def register(sub) -> None:
 
 def reproduce(out_dir: Path, quick: bool = False) -> dict:
     if quick:
-        return run(out_dir, n=9, K=2, steps=(60, 30), design_steps=2)
+        return run(out_dir, n=9, K=2, steps=(60, 30), design_steps=2, paper_K=4)
     return run(out_dir)
