@@ -145,12 +145,23 @@ def plot_pareto(stride, sway, feasible, pareto, path, max_points: int = 50000) -
 
 
 def plot_refinement(history, path) -> Path:
-    """Stride of each refined design vs optimizer step (infeasible iterates at 0)."""
+    """Stride of each refined design vs optimizer step (infeasible iterates not drawn)."""
     plt = _plt()
-    h = np.asarray(history) * 1e3
+    h = np.asarray(history, dtype=np.float64) * 1e3
+    h = np.where(h == 0, np.nan, h)  # infeasible iterates (objective masked to 0): gaps
     fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
     for k in range(h.shape[1]):
-        ax.plot(h[:, k], lw=1)
+        (line,) = ax.plot(h[:, k], lw=1)
+        if np.any(np.isfinite(h[:, k])):
+            j = int(np.nanargmax(h[:, k]))
+            ax.plot(j, h[j, k], "*", color=line.get_color(), ms=9)
+    ax.text(
+        0.01,
+        0.01,
+        "gaps: infeasible iterates; *: best feasible (kept)",
+        transform=ax.transAxes,
+        fontsize=8,
+    )
     ax.set_xlabel("Adam step")
     ax.set_ylabel("stride per cycle (mm)")
     ax.set_title("gradient refinement of the best sweep designs")
