@@ -187,11 +187,14 @@ def swim_study(out: Path, quick: bool = False, arm: ArmDesign | None = None) -> 
 def contact_study(arm: ArmDesign | None = None, n: int = 16, crawl=None) -> dict:
     """Colliding workspace nodes per category, and whether the A* gaits are clear."""
     import ojax
-    from ojax.mjx.contact import check_gait, contact_node_mask
+    from ojax.mjx.contact import check_contacts, check_gait
     from ojax.mjx.mjcf import CATEGORIES
 
     arm = ArmDesign() if arm is None else arm
-    counts = {c: int(contact_node_mask(arm, n, crawl, categories=(c,)).sum()) for c in CATEGORIES}
+    ws = ojax.workspace(arm, n)
+    col = np.asarray(check_contacts(np.asarray(ws.q), arm, crawl).colliding)
+    counts = {c: int(col[:, k].sum()) for k, c in enumerate(CATEGORIES)}
+    counts["any"] = int(col.any(axis=1).sum())
     plan = ojax.plan_gait(arm, n=n)
     safe = ojax.plan_gait(arm, n=n, avoid_contacts=True, body=crawl)
     res = {}
