@@ -7,7 +7,8 @@ Objective (maximized), for Fourier coefficients ``coef`` of :mod:`ojax.trajector
 with M the net forward impulse per cycle (``metric="impulse"``, N s, velocity-dependent
 drag of :mod:`ojax.swim_dynamics`), the paper's constant-V net volume of water pushed
 (``metric="paper"``, m^3), or the impulse per unit hydrodynamic work
-(``metric="efficiency"``, N s / J). ``smoothness`` is the normalized mean squared joint
+(``metric="effort"``: impulse minus ``WORK_PRICE`` times the hydrodynamic work, N s; the
+plain ratio impulse / work is ill-posed, it grows without bound as the stroke slows down). ``smoothness`` is the normalized mean squared joint
 acceleration; it is what keeps the problem bounded (impulse grows with the square of the
 stroke frequency content, so without it the optimum would run to the highest harmonic).
 
@@ -42,9 +43,12 @@ from ojax.trajectory import (
     z_from_q,
 )
 
-METRICS = ("impulse", "paper", "efficiency")
+METRICS = ("impulse", "paper", "effort")
 #: Default objective scales: 1 mN s of impulse, 10 cm^3 of water, 1 N s / J.
-DEFAULT_SCALE = {"impulse": 1e-3, "paper": 1e-5, "efficiency": 1.0}
+DEFAULT_SCALE = {"impulse": 1e-3, "paper": 1e-5, "effort": 1e-3}
+#: Price of hydrodynamic work in the "effort" metric (N s per J = s/m): 1 J of work costs
+#: as much as 1 N s of impulse, i.e. work is valued at a 1 m/s stroke speed.
+WORK_PRICE = 1.0
 #: Default smoothness weight (Phi units): the smallest round value at which the optimum of
 #: the default design makes one power stroke per period, like the A* cycle (at 1 it makes
 #: two); MODEL.md gives the choice and its effect.
@@ -134,8 +138,8 @@ def metric_value(met: CycleMetrics, metric: str) -> Array:
         return met.impulse
     if metric == "paper":
         return met.paper_net
-    if metric == "efficiency":
-        return met.impulse / (met.work + 1e-12)
+    if metric == "effort":  # J - price W: J ~ v^2, W ~ v^3, a finite optimal speed
+        return met.impulse - WORK_PRICE * met.work
     raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
 
 
@@ -312,7 +316,7 @@ def optimize_gait(
         lr: Adam learning rate (rad of z per step).
         reg: weight of the smoothness regularizer.
         metric: "impulse" (velocity-dependent net impulse), "paper" (constant-V volume of
-            water pushed) or "efficiency" (impulse per unit hydrodynamic work).
+            water pushed) or "effort" (impulse minus :data:`WORK_PRICE` x hydrodynamic work).
         scale: divisor of the metric in Phi (default :data:`DEFAULT_SCALE`).
         pin: a :class:`Pin` (see :func:`make_pin`) to pass through fixed start/end points.
         key: ``jax.random`` key of a random seed (used only when ``init`` is None).

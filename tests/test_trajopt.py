@@ -127,7 +127,7 @@ def test_polyline_metrics_node_rule_and_convergence():
 # ---------------------------------------------------------------- objective gradients
 
 
-@pytest.mark.parametrize("metric", ["impulse", "paper", "efficiency"])
+@pytest.mark.parametrize("metric", ["impulse", "paper", "effort"])
 def test_objective_gradient_against_central_differences(metric):
     c = cfg(metric=metric)
     coef = jnp.asarray(seed_coef(3))
