@@ -147,7 +147,12 @@ def test_cli_sweep_crawl(tmp_path):
     m = json.loads((tmp_path / "crawl_sweep.json").read_text())
     assert m["n_designs"] == 400 and m["n_feasible"] + m["n_infeasible"] == 400
     assert len(m["best"]) == 3 and m["refinement"]["steps"] == 3
-    assert m["refinement"]["stride_mm"][0] >= m["refinement"]["stride0_mm"][0]
+    assert m["refinement"]["feasible"] == [True]
+    refined = m["refinement"]["designs"][0]
+    assert all(
+        float(getattr(SWEEP_LO, f)) <= refined[f] <= float(getattr(SWEEP_HI, f)) for f in refined
+    )
+    assert sum(m["n_infeasible_by_reason"].values()) >= m["n_infeasible"]
     with np.load(tmp_path / "crawl_sweep.npz") as z:
         assert z["obj_stride"].shape == (400,) and z["pareto"].dtype == bool
     assert (tmp_path / "crawl_pareto.png").stat().st_size > 0
