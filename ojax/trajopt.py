@@ -332,6 +332,11 @@ def optimize_gait(
         True
     """
     fluid = Fluid() if fluid is None else fluid
+    if jnp.ndim(design.a) != 0:
+        raise ValueError(
+            f"design: scalar leaves expected (a has shape {jnp.shape(design.a)}); "
+            "use optimize_gait_batch for a batch of designs"
+        )
     design.validate()
     fluid.validate()
     cfg = make_config(K, period, m, steps, lr, reg, metric, scale, pin is not None, gtol)
@@ -363,6 +368,10 @@ def optimize_gait_batch(
     fluid.validate()
     pin = kw.pop("pin", None)
     cfg = make_config(steps=steps, pinned=pin is not None, **kw)
+    if jnp.ndim(designs.a) != 1:
+        raise ValueError(
+            f"designs: leaves need one leading batch axis, a has shape {jnp.shape(designs.a)}"
+        )
     B = jnp.shape(designs.a)[0]
     dt = jnp.result_type(designs.q_min, float)
     coef0 = jnp.asarray(init, dt)

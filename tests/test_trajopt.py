@@ -225,6 +225,11 @@ def test_bad_input_raises_value_error():
         ojax.optimize_gait(D64, init=jnp.zeros((4, 2)))
     with pytest.raises(ValueError, match="plate_area"):
         ojax.optimize_gait(dataclasses.replace(D64, plate_area=jnp.float64(-1.0)))
+    batch = jax.tree_util.tree_map(lambda x: jnp.stack([x, x]), D64)
+    with pytest.raises(ValueError, match="optimize_gait_batch"):
+        ojax.optimize_gait(batch)
+    with pytest.raises(ValueError, match="batch axis"):
+        ojax.optimize_gait_batch(D64, jnp.zeros((5, 3)))
     pin = to.make_pin(jnp.zeros(3), jnp.ones(3), 2.0, D64)
     with pytest.raises(ValueError, match="t_end"):
         ojax.optimize_gait(D64, pin=pin)
