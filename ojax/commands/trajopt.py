@@ -118,7 +118,7 @@ def run(
         "comparison": table,
         "impulse_opt_converged": bool(cmp.impulse_opt.converged),
         "impulse_opt_grad_norm": float(cmp.impulse_opt.grad_norm),
-        "wall_s": {"plan": t_plan, "optimize_both": t_opt, "design_loop": t_loop},
+        "timings_s": {"plan": t_plan, "optimize_both": t_opt, "design_loop": t_loop},
         "design_gradients": grads,
         "design_loop": {
             "phi": [float(x) for x in loop.history],
