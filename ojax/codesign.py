@@ -184,6 +184,7 @@ def improve_design(
     bounds: float = 0.5,
     lbfgs_steps: int = 40,
     progress: bool = False,
+    budget: dict | None = None,
 ) -> DesignLoopResult:
     """Projected gradient ascent of the optimal Phi* over design fields (envelope gradients).
 
@@ -203,6 +204,11 @@ def improve_design(
         bounds: relative box half-width around the starting design.
         lbfgs_steps: inner re-optimization steps.
         progress: show a tqdm bar.
+        budget: optional linear budget ``{field: weight}`` kept at its starting value,
+            sum_f w_f p_f = const (e.g. ``{"b": 3, "L_s": 2, "L_p": 1}``, a fixed nominal arm
+            length): the step is projected onto the budget plane and, after clipping to the
+            box, the budget is restored along the unclipped fields (a step that cannot be
+            restored is halved).
 
     Returns:
         :class:`DesignLoopResult`.
@@ -225,12 +231,27 @@ def improve_design(
         if not np.all(np.isfinite(rel)) or np.max(np.abs(rel)) == 0:
             break
         direction = rel / np.max(np.abs(rel))
+        cur = np.array([float(getattr(design, f)) for f in fields])
+        lo = np.array([(1 - bounds) * p0[f] for f in fields])
+        hi = np.array([(1 + bounds) * p0[f] for f in fields])
+        if budget is not None:
+            w = np.array([float(budget.get(f, 0.0)) for f in fields])
+            target = float(w @ np.array([p0[f] for f in fields]))
+            u = cur * direction  # p-space direction of the log step
+            u = u - (u @ w) / (w @ w) * w
+            if np.max(np.abs(u / cur)) == 0:
+                break
+            direction = (u / cur) / np.max(np.abs(u / cur))
         step = lr
         for _ in range(8):  # bounded backtracking
-            new = {}
-            for f, dirn in zip(fields, direction, strict=True):
-                v = float(getattr(design, f)) * float(np.exp(step * dirn))
-                new[f] = float(np.clip(v, (1 - bounds) * p0[f], (1 + bounds) * p0[f]))
+            if budget is None:
+                vals = np.clip(cur * np.exp(step * direction), lo, hi)
+            else:
+                vals = _on_budget(np.clip(cur * (1 + step * direction), lo, hi), w, target, lo, hi)
+                if vals is None:
+                    step *= 0.5
+                    continue
+            new = {f: float(v) for f, v in zip(fields, vals, strict=True)}
             cand = dataclasses.replace(
                 design, **{f: jnp.asarray(v, jnp.result_type(design.a)) for f, v in new.items()}
             )
@@ -252,3 +273,17 @@ def improve_design(
         vhist.append(float(metric_value(rc.metrics, cfg.metric)))
         designs.append(new)
     return DesignLoopResult(design, coef, np.array(hist), np.array(vhist), designs)
+
+
+def _on_budget(p, w, target, lo, hi, rounds: int = 8):
+    """Shift ``p`` along ``w`` (free coordinates only) until w . p = target within the box."""
+    for _ in range(rounds):
+        r = target - w @ p
+        if abs(r) <= 1e-12 * max(1.0, abs(target)):
+            return p
+        free = ((r > 0) & (p < hi)) | ((r < 0) & (p > lo))
+        wf = np.where(free, w, 0.0)
+        if wf @ wf == 0:
+            return None
+        p = np.clip(p + r * wf / (wf @ wf), lo, hi)
+    return p if abs(target - w @ p) <= 1e-9 * max(1.0, abs(target)) else None

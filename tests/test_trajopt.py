@@ -301,3 +301,14 @@ def test_against_the_astar_gait_on_the_same_metrics():
     # velocity-dependent metric: better than the A* gait at constant joint speed
     assert float(c.impulse_opt.metrics.impulse) > float(c.astar.impulse)
     assert float(c.impulse_opt.objective) >= float(c.impulse_opt.init_objective)
+
+
+def test_design_loop_with_a_length_budget_keeps_it_and_improves():
+    c = cfg()
+    r = opt(init=jnp.asarray(seed_coef(0)))
+    w = {"b": 3.0, "L_s": 2.0, "L_p": 1.0}
+    res = ojax.improve_design(D64, r.coef, F64, c, steps=2, lbfgs_steps=REOPT, budget=w)
+    assert len(res.history) >= 2 and np.all(np.diff(res.history) > 0)
+    b0 = sum(wi * float(getattr(D64, f)) for f, wi in w.items())
+    for dd in res.designs:
+        np.testing.assert_allclose(sum(wi * dd[f] for f, wi in w.items()), b0, rtol=1e-9)

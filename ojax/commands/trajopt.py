@@ -102,12 +102,21 @@ def run(
     loop = improve_design(design, cmp.impulse_opt.coef, fluid, cfg, steps=design_steps)
     t_loop = time.perf_counter() - t0
     J0, J1 = float(loop.value_history[0]), float(loop.value_history[-1])
+    budget = {"b": 3.0, "L_s": 2.0, "L_p": 1.0}  # nominal arm length 3 b + 2 L_s + L_p fixed
+    bloop = improve_design(
+        design, cmp.impulse_opt.coef, fluid, cfg, steps=design_steps, budget=budget
+    )
+    Jb = float(bloop.value_history[-1])
     print("co-design gradients at the optimum (dJ*/dp, N s per SI unit):")
     for f in DESIGN_FIELDS:
         print(f"  {f:10s} {grads[f]['dJ_dp_implicit_Ns_per_unit']: .4e}")
     print(
         f"design loop ({len(loop.history) - 1} steps, {t_loop:.1f} s): Phi* "
         f"{loop.history[0]:.3f} -> {loop.history[-1]:.3f}, J* {J0 * 1e3:.3f} -> {J1 * 1e3:.3f} mN s"
+    )
+    print(
+        f"design loop at a fixed length 3b + 2L_s + L_p: J* {J0 * 1e3:.3f} -> {Jb * 1e3:.3f} mN s, "
+        + ", ".join(f"{k} {v * 1e3:.1f} mm" for k, v in bloop.designs[-1].items())
     )
     metrics = {
         "gait_source": source,
@@ -125,6 +134,12 @@ def run(
             "impulse_Ns": [float(x) for x in loop.value_history],
             "designs": loop.designs,
             "improvement_ratio": J1 / J0 if J0 else float("nan"),
+        },
+        "design_loop_fixed_length": {
+            "budget_weights": budget,
+            "impulse_Ns": [float(x) for x in bloop.value_history],
+            "designs": bloop.designs,
+            "improvement_ratio": Jb / J0 if J0 else float("nan"),
         },
         "files": files,
     }
