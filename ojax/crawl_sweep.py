@@ -77,6 +77,7 @@ def run_crawl_sweep(
     mesh=None,
     progress: bool = True,
     solver: str = "newton",
+    store_dir=None,
 ) -> CrawlSweep:
     """Sweep ``n_designs`` random designs (uniform in the box ``[lo, hi]``).
 
@@ -91,6 +92,8 @@ def run_crawl_sweep(
         mesh: device mesh (default all devices).
         progress: tqdm bar.
         solver: beta solver, ``"newton"`` (default) or ``"closed"`` (see :func:`ojax.body_state`).
+        store_dir: folder of finished chunks (:class:`ojax.chunkstore.ChunkStore`): the
+            sweep then resumes from its last finished chunk when run again.
 
     Returns:
         :class:`CrawlSweep`.
@@ -119,7 +122,22 @@ def run_crawl_sweep(
         period=np.float32(period),
         solver=solver,
     )
-    res = run_sweep(fn, designs, chunk=chunk, mesh=mesh, progress=progress, desc="crawl sweep")
+    store = None
+    if store_dir is not None:
+        from ojax.chunkstore import ChunkStore
+
+        key = dict(n_designs=n_designs, chunk=chunk, seed=seed, theta0=theta0, theta1=theta1,
+                   n_half=n_half, period=period, solver=solver,
+                   lo=[float(x) for x in jax.tree_util.tree_leaves(lo)],
+                   hi=[float(x) for x in jax.tree_util.tree_leaves(hi)],
+                   n_devices=len(jax.devices()) if mesh is None else mesh.size)  # fmt: skip
+
+        def store(n_chunks):
+            return ChunkStore(store_dir, key, n_chunks)
+
+    res = run_sweep(
+        fn, designs, chunk=chunk, mesh=mesh, progress=progress, desc="crawl sweep", store=store
+    )
     obj = res.outputs
     pareto = pareto_mask(obj.stride, obj.sway, obj.feasible)
     return CrawlSweep(
@@ -200,3 +218,36 @@ def friction_finding(result: CrawlSweep, top_fraction: float = 0.01) -> dict:
 def as_numpy(tree):
     """A pytree with every leaf as a NumPy array (for saving)."""
     return jax.tree_util.tree_map(np.asarray, tree)
+
+
+def crawl_sweep_schema():
+    """Schema of a crawl-sweep TOML file (:mod:`ojax.config`): run keys and ``range.<field>``."""
+    from ojax.config import Param
+
+    schema = {
+        "n_designs": Param("int", 1_000_000, 1, 10**9),
+        "chunk": Param("int", 65536, 1, 1 << 24),
+        "seed": Param("int", 0, 0, 2**31 - 1),
+        "theta0": Param("float", 0.1, 0.0, 1.5),
+        "theta1": Param("float", 0.5, 0.0, 1.5),
+        "n_half": Param("int", 8, 2, 1024),
+        "period": Param("float", 1.0, 1e-3, 1e3),
+        "top_k": Param("int", 10, 1, 1000),
+        "refine_k": Param("int", 4, 0, 100),
+        "refine_steps": Param("int", 100, 0, 100_000),
+        "solver": Param("str", "newton", choices=("newton", "closed")),
+    }
+    for f in FIELDS:
+        lo, hi = float(getattr(SWEEP_LO, f)), float(getattr(SWEEP_HI, f))
+        is_mu = f.startswith("mu_")
+        schema[f"range.{f}"] = Param(
+            "interval", [lo, hi], 0.0, 2.0 if is_mu else (1.0 if f == "mass" else 0.5)
+        )
+    return schema
+
+
+def crawl_box(config: dict) -> tuple[CrawlDesign, CrawlDesign]:
+    """The sweep box (lo, hi) of a validated crawl configuration."""
+    lo = CrawlDesign(**{f: np.float32(config[f"range.{f}"][0]) for f in FIELDS})
+    hi = CrawlDesign(**{f: np.float32(config[f"range.{f}"][1]) for f in FIELDS})
+    return lo, hi

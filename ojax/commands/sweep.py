@@ -63,6 +63,8 @@ def run_crawl_experiment(
     refine_steps: int = 100,
     progress: bool = True,
     solver: str = "newton",
+    lo=None,
+    hi=None,
 ) -> dict:
     """Crawl sweep + Pareto plot + best-design table + friction finding + refinement.
 
@@ -96,6 +98,9 @@ def run_crawl_experiment(
         period=period,
         progress=progress,
         solver=solver,
+        lo=SWEEP_LO if lo is None else lo,
+        hi=SWEEP_HI if hi is None else hi,
+        store_dir=out / "chunks",
     )
     obj = r.objectives
     arrays = {f"design_{f}": np.asarray(getattr(r.designs, f)) for f in FIELDS}
@@ -223,6 +228,11 @@ def _configure_crawl(p) -> None:
     p.add_argument("--refine-steps", type=int, default=100, help="Adam steps of the refinement")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
+        "--config",
+        default=None,
+        help="TOML file with these options and range.<field> = [lo, hi] (flags given win)",
+    )
+    p.add_argument(
         "--solver",
         choices=("newton", "closed"),
         default="newton",
@@ -230,20 +240,32 @@ def _configure_crawl(p) -> None:
     )
 
     def run(args) -> int:
+        from ojax.config import load_config, validate_config
+        from ojax.crawl_sweep import crawl_box, crawl_sweep_schema
+
+        schema = crawl_sweep_schema()
+        cfg = load_config(args.config, schema) if args.config else validate_config({}, schema)
+        for key in ("n_designs", "chunk", "seed", "theta0", "theta1", "n_half", "period",
+                    "top_k", "refine_k", "refine_steps", "solver"):  # fmt: skip
+            if getattr(args, key) != p.get_default(key):  # a flag given on the command line
+                cfg[key] = validate_config({key: getattr(args, key)}, schema)[key]
+        lo, hi = crawl_box(cfg)
         run_crawl_experiment(
             Path(args.out),
-            n_designs=args.n_designs,
-            chunk=args.chunk,
-            seed=args.seed,
-            theta0=args.theta0,
-            theta1=args.theta1,
-            n_half=args.n_half,
-            period=args.period,
-            top_k=args.top_k,
-            refine_k=args.refine_k,
-            refine_steps=args.refine_steps,
+            n_designs=cfg["n_designs"],
+            chunk=cfg["chunk"],
+            seed=cfg["seed"],
+            theta0=cfg["theta0"],
+            theta1=cfg["theta1"],
+            n_half=cfg["n_half"],
+            period=cfg["period"],
+            top_k=cfg["top_k"],
+            refine_k=cfg["refine_k"],
+            refine_steps=cfg["refine_steps"],
             progress=not args.no_progress,
-            solver=args.solver,
+            solver=cfg["solver"],
+            lo=lo,
+            hi=hi,
         )
         return 0
 
