@@ -3,7 +3,18 @@
 Public surface. Every function is pure, jit- and vmap-compatible, SI units inside.
 """
 
+from ojax.arm_sweep import (
+    ARM_SWEEP_SCHEMA,
+    ArmSweep,
+    ArmSweepRow,
+    arm_design_feasible,
+    arm_sweep_metrics,
+    run_arm_sweep,
+    sample_arm_designs,
+)
+from ojax.chunkstore import ChunkStore
 from ojax.codesign import DesignGradient, DesignLoopResult, design_gradient, improve_design
+from ojax.config import Param, load_config, validate_config
 from ojax.crawl import (
     BodyState,
     HalfCycle,
