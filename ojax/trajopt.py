@@ -6,11 +6,13 @@ Objective (maximized), for Fourier coefficients ``coef`` of :mod:`ojax.trajector
 
 with M the net forward impulse per cycle (``metric="impulse"``, N s, velocity-dependent
 drag of :mod:`ojax.swim_dynamics`), the paper's constant-V net volume of water pushed
-(``metric="paper"``, m^3), or the impulse per unit hydrodynamic work
-(``metric="effort"``: impulse minus ``WORK_PRICE`` times the hydrodynamic work, N s; the
-plain ratio impulse / work is ill-posed, it grows without bound as the stroke slows down). ``smoothness`` is the normalized mean squared joint
-acceleration; it is what keeps the problem bounded (impulse grows with the square of the
-stroke frequency content, so without it the optimum would run to the highest harmonic).
+(``metric="paper"``, m^3), or, per unit of actuation effort, the impulse minus
+``WORK_PRICE`` times the hydrodynamic work (``metric="effort"``, N s; the plain ratio
+impulse / work is ill-posed: it grows without bound as the stroke slows down).
+``smoothness`` is the normalized mean squared joint acceleration; it keeps the problem
+bounded (the impulse grows with the square of the stroke frequency content, so without it
+the optimum would run to the highest harmonic) and, through ``reg``, sets how many power
+strokes the optimum makes per period (MODEL.md).
 
 Optimizer: Adam first (robust far from the optimum, insensitive to the scale of the
 coefficients), then L-BFGS with a zoom line search (optax.lbfgs) for fast local convergence
