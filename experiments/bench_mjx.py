@@ -38,6 +38,7 @@ def _parse():
     p.add_argument("--steps", type=int, default=None, help="MJX steps per call")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--contact-batches", default=None, help="batch sizes of the contact check")
+    p.add_argument("--c-batches", default=None, help="batch sizes of the C MuJoCo peer")
     p.add_argument("--x64", action="store_true", help="float64 (default float32)")
     return p.parse_args()
 
@@ -74,8 +75,8 @@ def main() -> int:
     if args.batches:
         batches = [int(b) for b in args.batches.split(",")]
     else:
-        batches = [1, 64, 1024, 4096] + ([16384, 65536] if args.gpu else [])
-    steps = args.steps or (200 if args.gpu else 20)
+        batches = [1, 64, 1024, 4096] + ([32768] if args.gpu else [])
+    steps = args.steps or (100 if args.gpu else 20)
     c_batches = (
         [int(b) for b in args.contact_batches.split(",")]
         if args.contact_batches
@@ -124,7 +125,10 @@ def main() -> int:
                 finite=ok,
             )  # fmt: skip
         )
-        print(f"MJX   batch {B:6d}: {rate:12.0f} env-steps/s  (compile+first {compile_s:.1f} s)")
+        print(
+            f"MJX   batch {B:6d}: {rate:12.0f} env-steps/s  (compile+first {compile_s:.1f} s)",
+            flush=True,
+        )
 
     # peer: C MuJoCo rollout (threads = cores, and 1 thread), same model and controls
     nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -132,7 +136,12 @@ def main() -> int:
     s0 = np.empty(nstate)
     mujoco.mj_getState(m, d_c, s0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     ncpu = os.cpu_count() or 1
-    for B in [b for b in batches if b <= 4096]:
+    c_sizes = (
+        [int(b) for b in args.c_batches.split(",")]
+        if args.c_batches
+        else [b for b in batches if b <= 4096]
+    )
+    for B in c_sizes:
         init = np.tile(s0, (B, 1))
         ctrl_c = np.broadcast_to(ctrl_np, (B, steps, m.nu)).copy()
         for nthread in sorted({1, ncpu}):
@@ -148,7 +157,7 @@ def main() -> int:
             results["c_rollout"].append(
                 dict(batch=B, steps=steps, threads=nthread, seconds=t, env_steps_per_s=rate)
             )
-            print(f"C     batch {B:6d}, {nthread:2d} threads: {rate:12.0f} env-steps/s")
+            print(f"C     batch {B:6d}, {nthread:2d} threads: {rate:12.0f} env-steps/s", flush=True)
 
     # contact check throughput
     arm = ojax.ArmDesign()
