@@ -22,12 +22,8 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
-import statistics
 import sys
-import time
 
 
 def _parse():
@@ -43,180 +39,26 @@ def _parse():
     return p.parse_args()
 
 
-def _median_time(fn, repeats):
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
-
-
 def main() -> int:
     args = _parse()
     if not args.gpu:
         os.environ.setdefault("JAX_PLATFORMS", "cpu")
     import jax
 
-    if args.x64:
+    if args.x64:  # an entry point may set x64; the library never does
         jax.config.update("jax_enable_x64", True)
-    import jax.numpy as jnp
-    import mujoco
-    import numpy as np
-    from mujoco import mjx
-    from mujoco import rollout as mj_rollout
-
-    import ojax
-
-    backend = jax.default_backend()
-    if args.gpu and backend != "gpu":
-        print(f"--gpu given but JAX backend is {backend}", file=sys.stderr)
+    if args.gpu and jax.default_backend() != "gpu":
+        print(f"--gpu given but JAX backend is {jax.default_backend()}", file=sys.stderr)
         return 1
-    if args.batches:
-        batches = [int(b) for b in args.batches.split(",")]
-    else:
-        batches = [1, 64, 1024, 4096] + ([32768] if args.gpu else [])
-    steps = args.steps or (100 if args.gpu else 20)
-    c_batches = (
-        [int(b) for b in args.contact_batches.split(",")]
-        if args.contact_batches
-        else ([512, 4096, 32768] if args.gpu else [512, 4096])
-    )
+    from ojax.benchmarks.mjx import measure
+    from ojax.chunkstore import save_json_atomic
 
-    m = mujoco.MjModel.from_xml_string(ojax.robot_mjcf(mode="crawl", timestep=0.002))
-    mx = mjx.put_model(m)
-    dtype = jnp.asarray(mx.qpos0).dtype
-    th = 0.1 + 0.2 * (1 - np.cos(np.linspace(0, 2 * np.pi, steps)))
-    ctrl_np = np.stack([2 * th / 3, th / 3, 2 * th / 3, th / 3], axis=1)  # bend_ctrl
-    ctrl = jnp.asarray(ctrl_np, dtype)
+    def ints(s):
+        return [int(b) for b in s.split(",")] if s else None
 
-    @jax.jit
-    def rollout(d, ctrl):
-        def one(d):
-            def step(d, u):
-                d = mjx.step(mx, d.replace(ctrl=u))
-                return d, None
-
-            return jax.lax.scan(step, d, ctrl)[0]
-
-        return jax.vmap(one)(d)
-
-    results = {"mjx_step": [], "c_rollout": [], "contact_check": [], "c_contact_loop": []}
-    rng = np.random.default_rng(0)
-    for B in batches:
-        d0 = mjx.make_data(mx)
-        d = jax.tree_util.tree_map(lambda x, B=B: jnp.broadcast_to(x, (B,) + x.shape), d0)
-        qpos = np.tile(m.qpos0, (B, 1))
-        qpos[:, 2] += 1e-4 * rng.random(B)  # distinct initial states
-        d = d.replace(qpos=jnp.asarray(qpos, dtype))
-        t0 = time.perf_counter()
-        out = jax.block_until_ready(rollout(d, ctrl))
-        compile_s = time.perf_counter() - t0
-        ok = bool(np.all(np.isfinite(np.asarray(out.qpos))))
-        t = _median_time(lambda d=d: jax.block_until_ready(rollout(d, ctrl)), args.repeats)
-        rate = B * steps / t
-        results["mjx_step"].append(
-            dict(
-                batch=B,
-                steps=steps,
-                seconds=t,
-                env_steps_per_s=rate,
-                compile_s=compile_s,
-                finite=ok,
-            )  # fmt: skip
-        )
-        print(
-            f"MJX   batch {B:6d}: {rate:12.0f} env-steps/s  (compile+first {compile_s:.1f} s)",
-            flush=True,
-        )
-
-    # peer: C MuJoCo rollout (threads = cores, and 1 thread), same model and controls
-    nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    d_c = mujoco.MjData(m)
-    s0 = np.empty(nstate)
-    mujoco.mj_getState(m, d_c, s0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    ncpu = os.cpu_count() or 1
-    c_sizes = (
-        [int(b) for b in args.c_batches.split(",")]
-        if args.c_batches
-        else [b for b in batches if b <= 4096]
-    )
-    for B in c_sizes:
-        init = np.tile(s0, (B, 1))
-        ctrl_c = np.broadcast_to(ctrl_np, (B, steps, m.nu)).copy()
-        for nthread in sorted({1, ncpu}):
-            datas = [mujoco.MjData(m) for _ in range(nthread)]
-            mj_rollout.rollout(m, datas, init[:1], ctrl_c[:1])  # warm-up
-            t = _median_time(
-                lambda datas=datas, init=init, ctrl_c=ctrl_c: mj_rollout.rollout(
-                    m, datas, init, ctrl_c
-                ),
-                args.repeats,
-            )
-            rate = B * steps / t
-            results["c_rollout"].append(
-                dict(batch=B, steps=steps, threads=nthread, seconds=t, env_steps_per_s=rate)
-            )
-            print(f"C     batch {B:6d}, {nthread:2d} threads: {rate:12.0f} env-steps/s", flush=True)
-
-    # contact check throughput
-    arm = ojax.ArmDesign()
-    for B in c_batches:
-        q = rng.uniform(0.0, 1.2, (B, 3))
-        t0 = time.perf_counter()
-        jax.block_until_ready(ojax.check_contacts(q, arm).distance)
-        compile_s = time.perf_counter() - t0
-        t = _median_time(
-            lambda q=q: jax.block_until_ready(ojax.check_contacts(q, arm).distance), args.repeats
-        )
-        results["contact_check"].append(
-            dict(batch=B, seconds=t, configs_per_s=B / t, compile_s=compile_s)
-        )
-        print(
-            f"check batch {B:6d}: {B / t:12.0f} configurations/s (compile+first {compile_s:.1f} s)"
-        )
-    mf = mujoco.MjModel.from_xml_string(ojax.robot_mjcf(mode="full", margin=0.02))
-    df = mujoco.MjData(mf)
-    hinge = [mf.jnt_qposadr[mf.joint(f"q{i}_{s}").id] for s in "LR" for i in range(3)]
-    slide = [mf.jnt_qposadr[mf.joint(f"s{i}_{s}").id] for s in "LR" for i in range(3)]
-    nC = 2000
-    q = rng.uniform(0.0, 1.2, (nC, 3))
-    H = np.asarray(ojax.tower_height(arm.theta_int + q, arm)) - float(
-        ojax.tower_height(arm.theta_int, arm)
-    )
-
-    def c_loop():
-        for k in range(nC):  # bounded
-            df.qpos[hinge] = np.tile(q[k], 2)
-            df.qpos[slide] = np.tile(H[k], 2)
-            mujoco.mj_kinematics(mf, df)
-            mujoco.mj_collision(mf, df)
-
-    t = _median_time(c_loop, args.repeats)
-    results["c_contact_loop"].append(dict(batch=nC, seconds=t, configs_per_s=nC / t, threads=1))
-    print(f"C contact loop: {nC / t:12.0f} configurations/s (1 thread)")
-
-    dev = jax.devices()[0]
-    results["meta"] = dict(
-        backend=backend,
-        device=str(getattr(dev, "device_kind", dev)),
-        dtype=str(dtype),
-        cpu_count=ncpu,
-        machine=platform.machine(),
-        processor=platform.processor(),
-        python=platform.python_version(),
-        jax=jax.__version__,
-        mujoco=mujoco.__version__,
-        model="ojax.robot_mjcf(mode='crawl', timestep=0.002)",
-        nv=m.nv,
-        npair=m.npair,
-        steps_per_call=steps,
-        repeats=args.repeats,
-    )
-    tmp = args.json + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(results, f, indent=2)
-    os.replace(tmp, args.json)
+    res = measure(args.gpu, ints(args.batches), args.steps, args.repeats,
+                  ints(args.contact_batches), ints(args.c_batches))  # fmt: skip
+    save_json_atomic(args.json, res)
     print(f"wrote {args.json}")
     return 0
 
