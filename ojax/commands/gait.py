@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
@@ -10,20 +9,11 @@ import jax
 import numpy as np
 
 from ojax.cli import write_json_atomic
+from ojax.commands._args import int_range
 from ojax.design import ArmDesign, Fluid
 from ojax.gait import plan_gait
 from ojax.plots import MM
 from ojax.workspace import workspace
-
-
-def _grid_size(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 3, got {text!r}") from None
-    if v < 3 or v > 128:
-        raise argparse.ArgumentTypeError(f"grid points per joint must be in [3, 128], got {v}")
-    return v
 
 
 def run(out: Path, n: int = 32) -> dict:
@@ -73,7 +63,12 @@ def run(out: Path, n: int = 32) -> dict:
 def register(sub) -> None:
     p = sub.add_parser("gait", help="plan the breaststroke (max-thrust / min-drag strokes)")
     p.add_argument("--out", default="results/gait", help="output folder")
-    p.add_argument("--n", type=_grid_size, default=32, help="grid points per joint (default 32)")
+    p.add_argument(
+        "--n",
+        type=int_range(3, 128, "grid points per joint"),
+        default=32,
+        help="grid points per joint (default 32)",
+    )
     p.set_defaults(func=lambda args: (run(Path(args.out), args.n), 0)[1])
 
 

@@ -18,7 +18,6 @@ command module before it builds the parsers), e.g.::
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -26,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ojax.cli import write_json_atomic
+from ojax.commands._args import int_range
 
 #: name -> (configure(parser), help); filled by :func:`register_sweep`.
 _SWEEPS: dict[str, tuple[Callable, str]] = {}
@@ -36,16 +36,6 @@ def register_sweep(name: str, configure: Callable, help: str = "") -> None:  # n
     if name in _SWEEPS:
         raise ValueError(f"sweep {name!r} is already registered")
     _SWEEPS[name] = (configure, help)
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(float(text))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
-    return v
 
 
 def run_crawl_experiment(
@@ -212,18 +202,18 @@ def _print_summary(m: dict) -> None:
 def _configure_crawl(p) -> None:
     p.add_argument(
         "--n-designs",
-        type=_positive_int,
+        type=int_range(1),
         default=1_000_000,
         help="number of random designs (default 1e6)",
     )
-    p.add_argument("--chunk", type=_positive_int, default=65536, help="designs per chunk")
+    p.add_argument("--chunk", type=int_range(1), default=65536, help="designs per chunk")
     p.add_argument("--seed", type=int, default=0, help="random seed of the design sample")
     p.add_argument("--out", default="results/sweep_crawl", help="output folder")
     p.add_argument("--theta0", type=float, default=0.1, help="least bent body angle (rad)")
     p.add_argument("--theta1", type=float, default=0.5, help="most bent body angle (rad)")
-    p.add_argument("--n-half", type=_positive_int, default=8, help="samples per half cycle")
+    p.add_argument("--n-half", type=int_range(1), default=8, help="samples per half cycle")
     p.add_argument("--period", type=float, default=1.0, help="cycle period (s)")
-    p.add_argument("--top-k", type=_positive_int, default=10, help="rows of the best-design table")
+    p.add_argument("--top-k", type=int_range(1), default=10, help="rows of the best-design table")
     p.add_argument("--refine-k", type=int, default=4, help="best designs to refine (0: none)")
     p.add_argument("--refine-steps", type=int, default=100, help="Adam steps of the refinement")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

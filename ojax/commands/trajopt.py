@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
@@ -11,6 +10,7 @@ import numpy as np
 import ojax
 from ojax.cli import write_json_atomic
 from ojax.codesign import DESIGN_FIELDS, design_gradient, improve_design
+from ojax.commands._args import int_range
 from ojax.design import ArmDesign, Fluid
 from ojax.trajopt import make_config
 from ojax.trajopt_compare import (
@@ -20,19 +20,6 @@ from ojax.trajopt_compare import (
     gait_end_point,
     seed_path,
 )
-
-
-def _positive_int(lo: int, hi: int):
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"must be in [{lo}, {hi}], got {v}")
-        return v
-
-    return parse
 
 
 def astar_cycle(design: ArmDesign, n: int):
@@ -153,11 +140,11 @@ def run(
 def register(sub) -> None:
     p = sub.add_parser("trajopt", help="gradient stroke optimization beside the A* gait")
     p.add_argument("--out", default="results/trajopt", help="output folder")
-    p.add_argument("--n", type=_positive_int(4, 64), default=21, help="A* grid points per joint")
-    p.add_argument("--K", type=_positive_int(1, 12), default=3, help="Fourier harmonics")
-    p.add_argument("--adam", type=_positive_int(0, 100_000), default=200, help="Adam steps")
-    p.add_argument("--lbfgs", type=_positive_int(0, 100_000), default=100, help="L-BFGS steps")
-    p.add_argument("--design-steps", type=_positive_int(0, 1000), default=8, help="co-design steps")
+    p.add_argument("--n", type=int_range(4, 64), default=21, help="A* grid points per joint")
+    p.add_argument("--K", type=int_range(1, 12), default=3, help="Fourier harmonics")
+    p.add_argument("--adam", type=int_range(0, 100_000), default=200, help="Adam steps")
+    p.add_argument("--lbfgs", type=int_range(0, 100_000), default=100, help="L-BFGS steps")
+    p.add_argument("--design-steps", type=int_range(0, 1000), default=8, help="co-design steps")
     p.add_argument("--no-gif", action="store_true", help="skip the animated GIF")
     p.set_defaults(
         func=lambda a: (

@@ -2,22 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
+from ojax.commands._args import int_range
 from ojax.design import ArmDesign
 from ojax.plots import MM, plot_workspace, workspace_extents
 from ojax.workspace import workspace
-
-
-def _grid_size(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 2, got {text!r}") from None
-    if v < 2 or v > 1024:
-        raise argparse.ArgumentTypeError(f"grid points per joint must be in [2, 1024], got {v}")
-    return v
 
 
 def run(out: Path, n: int = 48) -> dict:
@@ -47,7 +37,12 @@ def run(out: Path, n: int = 48) -> dict:
 def register(sub) -> None:
     p = sub.add_parser("workspace", help="arm workspace point cloud coloured by projected area")
     p.add_argument("--out", default="results/workspace", help="output folder")
-    p.add_argument("--n", type=_grid_size, default=48, help="grid points per joint (default 48)")
+    p.add_argument(
+        "--n",
+        type=int_range(2, 1024, "grid points per joint"),
+        default=48,
+        help="grid points per joint (default 48)",
+    )
     p.set_defaults(func=lambda args: (run(Path(args.out), args.n), 0)[1])
 
 
