@@ -79,8 +79,20 @@ def _create(cls, defaults, dtype, fields, static):
     return cls(**vals, **{k: fields[k] for k in static if k in fields})
 
 
+class _Leaves:
+    """``astype`` and ``replace`` for the frozen pytree dataclasses of this module."""
+
+    def astype(self, dtype):
+        """The same object with every continuous leaf cast to ``dtype``."""
+        return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), self)
+
+    def replace(self, **changes):
+        """A copy with some fields changed (``dataclasses.replace``)."""
+        return dataclasses.replace(self, **changes)
+
+
 @dataclasses.dataclass(frozen=True)
-class ArmDesign:
+class ArmDesign(_Leaves):
     """One swimming arm: three serially connected Kresling towers and a paddle.
 
     Fields use the paper's notation ("Modeling of Swimming Locomotion").
@@ -121,14 +133,6 @@ class ArmDesign:
     def R(self) -> Array:
         """Circumradius of the base polygon, R = a / (2 sin(pi/n)) (m)."""
         return self.a / (2.0 * jnp.sin(jnp.pi / self.n))
-
-    def astype(self, dtype) -> ArmDesign:
-        """The same design with every continuous leaf cast to ``dtype``."""
-        return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), self)
-
-    def replace(self, **changes) -> ArmDesign:
-        """A copy with some fields changed (``dataclasses.replace``)."""
-        return dataclasses.replace(self, **changes)
 
     def validate(self) -> ArmDesign:
         """Check feasibility outside ``jit``; return ``self`` or raise ``ValueError``.
@@ -184,7 +188,7 @@ class ArmDesign:
 
 
 @dataclasses.dataclass(frozen=True)
-class Fluid:
+class Fluid(_Leaves):
     """Fluid and stroke constants of the thrust model F = 1/2 C_d rho A V^2.
 
     Attributes:
@@ -202,10 +206,6 @@ class Fluid:
     def create(cls, dtype=jnp.float32, **fields) -> Fluid:
         """A fluid whose leaves are ``dtype`` arrays from exact values (see ArmDesign.create)."""
         return _create(cls, FLUID_DEFAULTS, dtype, fields, static=())
-
-    def astype(self, dtype) -> Fluid:
-        """The same fluid with every leaf cast to ``dtype``."""
-        return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), self)
 
     def validate(self) -> Fluid:
         """Raise ``ValueError`` naming the field if a constant is not positive and finite."""
@@ -234,7 +234,7 @@ MU_RANGE = (0.0, 2.0)
 
 
 @dataclasses.dataclass(frozen=True)
-class CrawlDesign:
+class CrawlDesign(_Leaves):
     """The crawling robot: an octagon-origami body of arc length ``L`` on two legs.
 
     Fields use the paper's notation ("Modeling of Crawling Locomotion", Fig. 4A);
@@ -270,14 +270,6 @@ class CrawlDesign:
     mu_sole_f: Array = _f32(0.5)
     mu_toe_r: Array = _f32(0.2)
     mu_sole_r: Array = _f32(0.5)
-
-    def astype(self, dtype) -> CrawlDesign:
-        """The same design with every continuous leaf cast to ``dtype``."""
-        return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), self)
-
-    def replace(self, **changes) -> CrawlDesign:
-        """A copy with some fields changed (``dataclasses.replace``)."""
-        return dataclasses.replace(self, **changes)
 
     def validate(self) -> CrawlDesign:
         """Check the design outside ``jit``; return ``self`` or raise ``ValueError``.
