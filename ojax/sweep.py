@@ -20,8 +20,6 @@ host), :func:`save_npz_atomic`, and :func:`pareto_mask` (2-objective Pareto fron
 
 from __future__ import annotations
 
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -234,13 +232,10 @@ def uniform_batch(lo, hi, n: int, seed: int = 0):
 
 
 def save_npz_atomic(path, **arrays) -> None:
-    """Write ``arrays`` to the ``.npz`` file ``path`` atomically (temp file + os.replace)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "wb") as f:
-        np.savez(f, **arrays)
-    os.replace(tmp, path)
+    """Write ``arrays`` to the ``.npz`` file ``path`` atomically (temp file, fsync, rename)."""
+    from ojax.chunkstore import save_npz_atomic as _save
+
+    _save(Path(path), arrays)
 
 
 def pareto_mask(maximize, minimize, valid=None) -> np.ndarray:
