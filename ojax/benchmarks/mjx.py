@@ -52,7 +52,8 @@ def measure(
     import ojax
 
     backend = jax.default_backend()
-    batches = batches or [1, 64, 1024, 4096] + ([32768] if gpu else [])
+    # CPU: 1024+ hung XLA:CPU's thread pool on this 2-core machine (BENCHMARKS.md, MJX)
+    batches = batches or ([1, 64, 1024, 4096, 32768] if gpu else [1, 64, 256])
     steps = steps or (100 if gpu else 20)
     c_batches = contact_batches or ([512, 4096, 32768] if gpu else [512, 4096])
 
