@@ -34,7 +34,8 @@ def numpy_workspace(design: ArmDesign, n: int):
     )
     nrm = np.stack([c0 * c1 * c2 - s0 * s2, s0 * c1 * c2 + c0 * s2, s1 * c2], -1)
     area = f(design.plate_area) * np.abs(nrm[:, 1])
-    return q, pos, nrm, area
+    feasible = np.all(H > 0, axis=1)  # ojax returns this mask too
+    return q, pos, nrm, area, feasible
 
 
 def _dh(alpha, a, d, theta):
@@ -75,6 +76,26 @@ def loop_workspace(design: ArmDesign, n: int) -> list:
     return out
 
 
+def _interleaved(f, g, repeats: int) -> tuple[float, float]:
+    """Median times of ``f`` and ``g`` measured alternately (after one warm-up each)."""
+    import statistics
+    import time
+
+    import jax
+
+    jax.block_until_ready(f())
+    g()
+    tf, tg = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(f())
+        tf.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        g()
+        tg.append(time.perf_counter() - t0)
+    return statistics.median(tf), statistics.median(tg)
+
+
 def run(quick: bool = False, gpu: bool = False) -> list[dict]:
     """Rows: configurations/s of ``workspace`` vs NumPy and vs a Python DH loop; GPU sizes."""
     import time
@@ -85,15 +106,17 @@ def run(quick: bool = False, gpu: bool = False) -> list[dict]:
     sizes = ([64, 128] if quick else [128, 256, 512]) if gpu else ([64] if quick else [128])
     for n in sizes:
         compiled, c_s = compile_time(workspace, design, n=n)
-        t = timeit(lambda c=compiled: c(design), repeats=repeats)
         N = n**3
         if gpu:
+            t = timeit(lambda c=compiled: c(design), repeats=repeats)
             rows.append(
                 row("workspace", f"{n}^3 float32", "configs/s", N / t, compile_s=c_s,
                     notes=f"{t * 1e3:.2f} ms; writes 41 B/config")
             )  # fmt: skip
             continue
-        t_np = timeit(lambda n=n: numpy_workspace(design, n), repeats=max(3, repeats // 2))
+        # ojax and NumPy alternate, repeat by repeat, so both see the same machine load
+        t, t_np = _interleaved(lambda c=compiled: c(design), lambda n=n: numpy_workspace(design, n),
+                               repeats)  # fmt: skip
         ws = compiled(design)
         err = float(np.max(np.abs(np.asarray(ws.position) - numpy_workspace(design, n)[1])))
         rows.append(
