@@ -188,17 +188,26 @@ def measure(n_designs=1_000_000, chunk_arg=None, repeats=3, baseline_n=300) -> d
 
 def run(quick: bool = False, gpu: bool = False) -> list[dict]:
     """Rows for ``ojax bench``: sweep throughput vs the per-design loop (extrapolated)."""
+    n = 20_000 if quick else 1_000_000
+    return rows(measure(n, None, 2 if quick else 3, 50 if quick else 300))
+
+
+def rows(m: dict) -> list[dict]:
+    """Suite rows from a :func:`measure` record (also from a saved JSON of one)."""
     from ojax.benchmarks._util import row
 
-    n = 20_000 if quick else 1_000_000
-    m = measure(n, None, 2 if quick else 3, 50 if quick else 300)
+    n = m["n_designs"]
     per = m["baseline_per_design_s"]
-    note = (f"{m['n_feasible']} feasible; loop timed on {m['baseline_n']} designs; "
+    note = (f"{m['n_feasible']} feasible; loop timed on {m['baseline_n']} designs (host CPU); "
             f"max |stride diff| {m['baseline_max_abs_stride_diff_m']:.1e} m")  # fmt: skip
-    return [
+    out = [
         row("crawl_sweep", f"{n} designs (Newton beta)", "designs/s", m["designs_per_s"],
             "NumPy + brentq loop", 1 / per, compile_s=m["compile_s"], notes=note),
-        row("crawl_sweep", f"{n} designs (closed-form beta)", "designs/s",
-            n / m["closed_form_sweep_s_median"], "NumPy + brentq loop", 1 / per,
-            compile_s=m["closed_form_compile_s"]),
     ]  # fmt: skip
+    if "closed_form_sweep_s_median" in m:
+        out.append(
+            row("crawl_sweep", f"{n} designs (closed-form beta)", "designs/s",
+                n / m["closed_form_sweep_s_median"], "NumPy + brentq loop", 1 / per,
+                compile_s=m["closed_form_compile_s"])
+        )  # fmt: skip
+    return out

@@ -188,19 +188,22 @@ def measure(
 
 def run(quick: bool = False, gpu: bool = False) -> list[dict]:
     """Rows for ``ojax bench``: env-steps/s vs ``mujoco.rollout``; contact checks vs a C loop."""
+    if quick:
+        return rows(measure(gpu, [1024] if gpu else [64], 10, 2, [4096] if gpu else [512], [64]))
+    return rows(measure(gpu))
+
+
+def rows(res: dict) -> list[dict]:
+    """Suite rows from a :func:`measure` record (also from a saved JSON of one)."""
     from ojax.benchmarks._util import row
 
-    if quick:
-        res = measure(gpu, [1024] if gpu else [64], 10, 2, [4096] if gpu else [512], [64])
-    else:
-        res = measure(gpu)
-    rows = []
+    out = []
     c = {(r["batch"], r["threads"]): r for r in res["c_rollout"]}
     for r in res["mjx_step"]:
         B = r["batch"]
         peer = max((v for k, v in c.items() if k[0] == min(B, 4096)),
                    key=lambda v: v["threads"], default=None)  # fmt: skip
-        rows.append(
+        out.append(
             row("mjx", f"batch {B}, {r['steps']} steps", "env-steps/s", r["env_steps_per_s"],
                 None if peer is None else f"C mujoco.rollout, batch {peer['batch']}, "
                 f"{peer['threads']} threads", None if peer is None else peer["env_steps_per_s"],
@@ -208,8 +211,8 @@ def run(quick: bool = False, gpu: bool = False) -> list[dict]:
         )  # fmt: skip
     loop = res["c_contact_loop"][0]["configs_per_s"]
     for r in res["contact_check"]:
-        rows.append(
+        out.append(
             row("mjx_contacts", f"batch {r['batch']}", "configurations/s", r["configs_per_s"],
                 "C mj_kinematics + mj_collision loop (1 thread)", loop, compile_s=r["compile_s"])
         )  # fmt: skip
-    return rows
+    return out
