@@ -213,6 +213,8 @@ def main() -> None:
         ("batch", lambda: bench_batch(n_batch, 8 if a.quick else 64, a.repeats, out)),
         ("plan_gait", lambda: bench_gait(8 if a.quick else 32, a.repeats, out)),
     ]
+    d = os.path.dirname(os.path.abspath(a.json))
+    os.makedirs(d, exist_ok=True)
     for name, fn in runs:
         if a.gpu and name == "networkx":
             continue  # a host-only peer; its CPU number is in the CPU run
@@ -221,12 +223,10 @@ def main() -> None:
         except Exception as e:  # noqa: BLE001
             out[name] = {"error": f"{type(e).__name__}: {str(e)[:500]}"}
             print(f"[{name}] failed: {out[name]['error']}")
-    d = os.path.dirname(os.path.abspath(a.json))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(out, f, indent=2)
-    os.replace(tmp, a.json)
+        fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")  # after every section (atomic)
+        with os.fdopen(fd, "w") as f:
+            json.dump(out, f, indent=2)
+        os.replace(tmp, a.json)
     print(f"wrote {a.json}")
 
 

@@ -2,21 +2,37 @@
 
 The graph is implicit: a node is an integer point of ``grid_shape`` and move ``k`` goes
 from ``u`` to ``u + offsets[k]`` at cost ``edge_cost[k][u]`` (``inf`` = no edge). The
-engine is a label-correcting method (Bellman-Ford family) written for dense arrays:
-the labels and the costs are padded with ``inf`` once, and one Jacobi step computes
-``d[u] = min(d[u], min_k d[u - off_k] + cost_k[u - off_k])`` with one static window per
-move (gather-by-shift, no scatter): a single vectorized fused loop over the grid. Steps
-run in a ``lax.while_loop`` that checks convergence every ``inner`` steps and stops at
-the first check where no label that can still matter changed, so the step count is the
-hop depth of the shortest-path tree around the goal, not the node count; it is bounded
-by the node count (after r steps every node whose shortest path has <= r hops is exact).
+engine is a label-correcting method (Bellman-Ford family) written for dense arrays. The
+costs are re-laid out once per search as incoming costs ``cin[k][v] = cost_k[v - o_k]``
+(aligned with the node they enter), the labels are padded with ``inf``, and one Jacobi
+step ``d[v] = min(d[v], min_k d[v - off_k] + cin_k[v])`` is one fused pass over the grid
+with one static window per move (gather-by-shift, no scatter), written into a second
+label buffer (ping-pong: updating the read buffer in place would make XLA copy every
+window). Steps run in a ``lax.while_loop`` that checks convergence every ``inner`` steps
+and stops at the first check where no label that can still matter changed, so the step
+count is the hop depth of the shortest-path tree around the goal, not the node count; it
+is bounded by the node count (after r steps every node whose shortest path has <= r hops
+is exact).
+
+Growing boxes (one problem at a time): after S steps only nodes within S moves of the
+start can have finite labels, so while that region fits a box of a few static extents
+(30/55/80 % of each side), the steps run on that box only (dynamic origin). A corner to
+corner search then touches about half the cells a full-grid pass would.
 
 A*-style pruning keeps exactness: with an admissible heuristic ``h`` (a lower bound of
-the remaining cost) and ``UB = d[goal]``, only nodes with ``d[u] + h[u] < UB`` relax
-their out-edges. At a fixed point of this pruned relaxation ``d[goal]`` is the optimum:
-on an optimal path the first node with a wrong label would have an exact, active
-predecessor (``d + h <= optimum < UB``) whose edge was relaxed. The zero heuristic
-already prunes every node farther than the goal.
+the remaining cost) and ``UB = d[goal]``, only label changes at nodes with
+``d[u] + h[u] < UB`` (and at the goal) count as progress. At a state where none of those
+changed during the last ``inner`` steps, ``d[goal]`` is the optimum: on an optimal path
+the first node with a wrong label would have an exact predecessor with
+``d + h <= optimum < UB`` that did not change during the last step, whose edge was
+therefore relaxed with its final label. (Relaxing the edges of the other nodes too is
+harmless: labels stay upper bounds.) The zero heuristic already ignores every node
+farther than the goal.
+
+Batches: under ``vmap`` over start/goal pairs with shared costs the members become a
+trailing (fastest varying) axis of the labels, so each step reads every cost once for
+the whole batch; a member's labels freeze at its own convergence, so its result equals
+the one-at-a-time result. Other batchings use the ordinary ``vmap``.
 
 The path is read back from the final labels: each node's tight predecessor (argmin of
 ``d[p] + cost``) has a label no larger, so the chain from the goal costs at most
@@ -111,108 +127,247 @@ def _shift(a: Array, r: tuple[int, ...], fill) -> Array:
     return p[idx]
 
 
-def _active(d, h, ub):
-    """Source labels that may still improve the goal (A* pruning), else inf."""
-    return jnp.where(d + h < ub, d, jnp.inf)
+def _incoming(edge_cost, offsets):
+    """cin[k][v] = edge_cost[k][v - o_k]: the cost of entering v by move k (inf if none).
 
-
-def _jacobi(dp, cost_pad, hp, goal_flat, offsets, pad, inner: int):
-    """``inner`` dense Jacobi steps on inf-padded labels ``dp`` (gather-by-shift).
-
-    Every move is a static window of the padded labels and of the padded costs, so one
-    step is one vectorized fused loop over the grid (no scatter) and an in-place update.
+    Built once per search, so that every relaxation step reads the costs aligned with its
+    output (no per-move shifted windows of the (K, *grid) array).
     """
-    shape = tuple(n - 2 * p for n, p in zip(dp.shape, pad, strict=True))
-    interior = tuple(slice(p, p + n) for p, n in zip(pad, shape, strict=True))
-
-    def step(_, dp):
-        ub = dp.reshape(-1)[goal_flat]
-        src = _active(dp, hp, ub)
-        best = dp[interior]
-        for k, o in enumerate(offsets):
-            w = tuple(slice(p - oi, p - oi + n) for p, oi, n in zip(pad, o, shape, strict=True))
-            best = jnp.minimum(best, src[w] + cost_pad[k][w])
-        return lax.dynamic_update_slice(dp, best, pad)
-
-    return lax.fori_loop(0, inner, step, dp)
+    return jnp.stack([_shift(edge_cost[k], o, jnp.inf) for k, o in enumerate(offsets)])
 
 
-def _fixed_point(edge_cost, h, d0, goal, offsets, inner):
-    """Relax until no label that can still improve the goal changes (<= N + 1 rounds).
+def _windows(offsets, pad, shape):
+    """Static windows w_k of the padded labels with dp[w_k][v] = d[v - o_k]."""
+    return [
+        tuple(slice(p - oi, p - oi + n) for p, oi, n in zip(pad, o, shape, strict=True))
+        for o in offsets
+    ]
 
-    Returns the labels (upper bounds everywhere, exact at the goal) and the rounds run.
+
+def _relax(cin, h, d0, goal_flat, offsets, inner, batched: bool, boxes: bool = True):
+    """Dense label correcting, for one problem or a batch with a trailing batch axis.
+
+    Arguments:
+        cin: (K, *grid) incoming costs (:func:`_incoming`), shared by the batch.
+        h: () or (*grid, B) / (*grid, 1) heuristic (only used by the convergence test).
+        d0: (*grid, B) initial labels (0 at each start, inf elsewhere).
+        goal_flat: (B,) int32 flat index of each goal in the grid.
+        offsets: static moves; inner: static steps per convergence check.
+        batched: static; False: no batch axis anywhere (d0 (*grid), goal_flat (),
+            h () or (*grid)): a trailing unit axis would defeat vectorization on CPU.
+        boxes: static; relax on growing boxes around the start first (unbatched only).
+
+    Each step is one fused pass ``d[v] = min(d[v], min_k d[v - o_k] + cin_k[v])`` over
+    the inf-padded labels (every cost read once per step, for all B members at once:
+    the batch axis is the fastest varying one). A member stops at the first check where
+    no label that can still improve its goal (``d + h < d[goal]``) or its goal changed;
+    its labels are then frozen, so a member's result does not depend on the batch.
+
+    Returns:
+        (labels (*grid, B), steps run per member (B,) int32, tight predecessors (*grid, B)).
     """
-    shape = d0.shape
+    tail = (slice(None),) if batched else ()
+    shape = d0.shape[: d0.ndim - len(tail)]
     N = math.prod(shape)
     ndim = len(shape)
     pad = tuple(max(abs(o[a]) for o in offsets) for a in range(ndim))
-    spec = [(p, p) for p in pad]
-    cost_pad = jnp.pad(edge_cost, [(0, 0)] + spec, constant_values=jnp.inf)
+    spec = [(p, p) for p in pad] + [(0, 0)] * len(tail)
     dp0 = jnp.pad(d0, spec, constant_values=jnp.inf)
-    hp = jnp.pad(jnp.broadcast_to(h, shape), spec)
-    pshape = dp0.shape
-    goal_flat = jnp.ravel_multi_index(tuple(goal + jnp.asarray(pad)), pshape, mode="clip")
-    is_goal = (jnp.arange(math.prod(pshape)) == goal_flat).reshape(pshape)
+    hp = h if h.ndim == 0 else jnp.pad(h, spec)
+    interior = tuple(slice(p, p + n) for p, n in zip(pad, shape, strict=True))
+    wins = _windows(offsets, pad, shape)
+    cb = cin[..., None] if batched else cin
+    pshape = dp0.shape[:ndim]
+    goal_p = jnp.stack(jnp.unravel_index(goal_flat, shape), -1) + jnp.asarray(pad, jnp.int32)
+    goal_pf = jnp.ravel_multi_index(tuple(jnp.moveaxis(goal_p, -1, 0)), pshape, mode="clip")
+    if batched:
+        members = jnp.arange(d0.shape[-1])
+
+        def goal_labels(dp):
+            return dp.reshape(-1, dp.shape[-1])[goal_pf, members]
+    else:
+
+        def goal_labels(dp):
+            return dp.reshape(-1)[goal_pf]
+
+    def step(carry, box=None):
+        """One Jacobi step, on the whole grid or (box = (extent, origin)) on a box."""
+        dp, spare, run = carry
+        if box is None:
+            old = dp[interior]
+            best = old
+            for k, w in enumerate(wins):
+                best = jnp.minimum(best, dp[w] + cb[k])
+            at = pad + (0,) * len(tail)
+        else:
+            ext, org = box
+            org = org.astype(jnp.int32)
+            at = tuple(org[a] + jnp.int32(pad[a]) for a in range(ndim))
+            old = lax.dynamic_slice(dp, at, ext)
+            cw = lax.dynamic_slice(
+                cb, (jnp.int32(0), *(org[a] for a in range(ndim))), (len(offsets), *ext)
+            )
+            best = old
+            for k, o in enumerate(offsets):
+                src = tuple(a - oi for a, oi in zip(at, o, strict=True))
+                best = jnp.minimum(best, lax.dynamic_slice(dp, src, ext) + cw[k])
+        if batched:  # converged members are frozen
+            best = jnp.where(run, best, old)
+        # ping-pong: write into the spare buffer (its inf padding stays), in place; an
+        # in-place update of dp itself would make XLA copy every shifted window first
+        return lax.dynamic_update_slice(spare, best, at), dp, run
+
+    def make_body(box_of_state):
+        def body(state):
+            dp, run, r, it = state
+            box = box_of_state(it)
+            # steps in pairs, so that the two buffers return to their places (no copies)
+            carry = lax.fori_loop(
+                0, inner // 2, lambda i, c: step(step(c, box), box), (dp, dp, run)
+            )
+            dp_new = step(carry, box)[0] if inner % 2 else carry[0]
+            ub_old, ub = goal_labels(dp), goal_labels(dp_new)
+            # a label change matters if the node can still improve the goal, or is the goal
+            matters = dp_new + hp < ub
+            changed = jnp.any((dp_new < dp) & matters, axis=tuple(range(ndim))) | (ub < ub_old)
+            r = r + run.astype(jnp.int32)
+            return dp_new, run & changed & ((it + 1) * inner < N + 1), r, it + 1
+
+        return body
 
     def cond(state):
-        return state[1] & (state[2] * inner < N + 1)
+        return jnp.any(state[1]) & (state[3] * inner < N + 1)
 
-    def body(state):
-        dp, _, r = state
-        dp_new = _jacobi(dp, cost_pad, hp, goal_flat, offsets, pad, inner)
-        ub = dp_new.reshape(-1)[goal_flat]
-        # a label change matters if the node can still improve the goal, or is the goal
-        matters = (dp_new + hp < ub) | is_goal
-        changed = jnp.any((dp_new < dp) & matters)
-        return dp_new, changed, r + 1
+    run0 = jnp.ones(goal_flat.shape, bool)
+    state = (dp0, run0, jnp.zeros(goal_flat.shape, jnp.int32), jnp.int32(0))
+    if boxes and not batched:
+        # Growing boxes: after S steps only nodes within S moves of the start can have
+        # finite labels, so while that region fits a box of static extent E, the steps
+        # run on the box only (a dynamic origin; the rest of the grid is inf and stays).
+        dims = jnp.asarray(shape, jnp.int32)
+        s_idx = jnp.stack(jnp.unravel_index(jnp.argmin(d0.reshape(-1)), shape)).astype(jnp.int32)
+        reach = jnp.asarray(pad, jnp.int32)
+        for ext in _box_extents(shape, pad):
+            E = jnp.asarray(ext, jnp.int32)
 
-    dp, _, rounds = lax.while_loop(cond, body, (dp0, jnp.asarray(True), jnp.int32(0)))
-    interior = tuple(slice(p, p + n) for p, n in zip(pad, shape, strict=True))
-    pred = _tight_pred(dp, cost_pad, offsets, pad)
+            def lo_hi(it):
+                S = (it + 1) * inner  # steps done at the end of this round
+                return jnp.maximum(s_idx - S * reach, 0), jnp.minimum(s_idx + S * reach, dims - 1)
+
+            def fits(state, lo_hi=lo_hi, E=E):
+                lo, hi = lo_hi(state[3])
+                return cond(state) & jnp.all(hi - lo + 1 <= E)
+
+            def box_of(it, lo_hi=lo_hi, E=E, ext=ext):
+                return ext, jnp.clip(lo_hi(it)[0], 0, dims - E)
+
+            state = lax.while_loop(fits, make_body(box_of), state)
+    dp, _, rounds, _ = lax.while_loop(cond, make_body(lambda it: None), state)
+    pred = _tight_pred(dp, cb, wins, pad)
     return dp[interior], rounds * inner, pred
 
 
-def _tight_pred(dp, cost_pad, offsets, pad):
-    """pred[u] = argmin_k d[u - off_k] + cost_k[u - off_k] (first k on ties), int8/int32.
+def _box_extents(shape, pad, fracs=(0.3, 0.55, 0.8)):
+    """Static extents of the growing boxes of :func:`_relax` (each < 70 % of the grid)."""
+    out = []
+    for f in fracs:
+        ext = tuple(
+            min(n, max(2 * p + 1, math.ceil(f * n))) for n, p in zip(shape, pad, strict=True)
+        )
+        if math.prod(ext) <= 0.7 * math.prod(shape) and ext not in out and max(shape) >= 8:
+            out.append(ext)
+    return out
 
-    ``dp`` and ``cost_pad`` are the inf-padded labels and costs (static windows, as in
-    :func:`_jacobi`); unreachable nodes get -1.
+
+def _tight_pred(dp, cb, wins, pad):
+    """pred[v] = argmin_k d[v - o_k] + cin_k[v] (first k on ties), int8/int32.
+
+    ``dp`` are the inf-padded labels (*padded grid[, B]), ``cb`` the incoming costs
+    (K, *grid[, 1]); unreachable nodes get -1.
     """
-    shape = tuple(n - 2 * p for n, p in zip(dp.shape, pad, strict=True))
+    ndim = len(pad)
+    shape = tuple(n - 2 * p for n, p in zip(dp.shape[:ndim], pad, strict=True)) + dp.shape[ndim:]
     best = jnp.full(shape, jnp.inf, dp.dtype)
-    arg = jnp.full(shape, -1, jnp.int8 if len(offsets) < 127 else jnp.int32)
-    for k, o in enumerate(offsets):
-        w = tuple(slice(p - oi, p - oi + n) for p, oi, n in zip(pad, o, shape, strict=True))
-        cand = dp[w] + cost_pad[k][w]
+    arg = jnp.full(shape, -1, jnp.int8 if len(wins) < 127 else jnp.int32)
+    for k, w in enumerate(wins):
+        cand = dp[w] + cb[k]
         better = cand < best
         best = jnp.where(better, cand, best)
         arg = jnp.where(better, jnp.asarray(k, arg.dtype), arg)
     return arg
 
 
-def _backtrack(pred, off, start, goal, found, max_len):
-    """Follow ``pred`` from the goal: (hops, buffer goal-first, reached start)."""
+def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True):
+    """Relax until no label that can still improve the goal changes (<= N + 1 rounds).
+
+    One problem: edge_cost (K, *grid), h () or (*grid), d0 (*grid), goal (ndim,).
+    Under ``vmap`` over start/goal pairs with shared costs the members run as one
+    trailing batch axis of :func:`_relax` (each cost read once per step for all of
+    them); other batchings use the ordinary ``vmap`` of the one-problem solve.
+
+    Returns the labels (upper bounds everywhere, exact at the goal), the steps run and
+    the tight predecessors.
+    """
+    shape = d0.shape
+    goal_flat = jnp.ravel_multi_index(tuple(goal), shape, mode="clip").astype(jnp.int32)
+
+    def one(c, h, d0, gf):
+        return _relax(_incoming(c, offsets), h, d0, gf, offsets, inner, False, boxes)
+
+    @jax.custom_batching.custom_vmap
+    def solve(c, h, d0, gf):
+        return one(c, h, d0, gf)
+
+    @solve.def_vmap
+    def _rule(axis_size, in_batched, c, h, d0, gf):
+        c_b, h_b, d_b, g_b = in_batched
+        if c_b:  # different costs per member: nothing to share
+            axes = tuple(0 if b else None for b in in_batched)
+            return jax.vmap(one, in_axes=axes)(c, h, d0, gf), (True, True, True)
+        B = axis_size
+        dT = jnp.moveaxis(d0 if d_b else jnp.broadcast_to(d0, (B,) + d0.shape), 0, -1)
+        if h_b:
+            hT = jnp.moveaxis(h, 0, -1)
+        else:
+            hT = h if h.ndim == 0 else h[..., None]
+        gf = gf if g_b else jnp.broadcast_to(gf, (B,))
+        d, r, p = _relax(_incoming(c, offsets), hT, dT, gf, offsets, inner, True)
+        return (jnp.moveaxis(d, -1, 0), r, jnp.moveaxis(p, -1, 0)), (True, True, True)
+
+    return solve(edge_cost, h, d0, goal_flat)
+
+
+def _backtrack(pred, off, start, goal, found, max_len, unroll: int = 8):
+    """Follow ``pred`` from the goal: (hops, buffer goal-first, reached start).
+
+    ``unroll`` hops per loop iteration (a finished walk stays put), so an accelerator
+    syncs with the host once per ``unroll`` hops, not once per hop.
+    """
     N = pred.size
-    buf0 = jnp.broadcast_to(goal, (max_len, goal.shape[0])).astype(jnp.int32)
+    dims = jnp.asarray(pred.shape, jnp.int32)
+    # one spare row at the end takes the writes past max_len (no copy of the buffer)
+    buf0 = jnp.broadcast_to(goal, (max_len + 1, goal.shape[0])).astype(jnp.int32)
+
+    def walking(node, steps):
+        return found & jnp.any(node != start) & (steps < N)
 
     def cond(s):
-        node, steps, _ = s
-        return found & jnp.any(node != start) & (steps < N)
+        return walking(s[0], s[1])
 
     def body(s):
         node, steps, buf = s
-        k = pred[tuple(node)].astype(jnp.int32)
-        node = jnp.clip(node - off[jnp.maximum(k, 0)], 0, jnp.asarray(pred.shape, jnp.int32) - 1)
-        buf = lax.cond(
-            steps + 1 < max_len,
-            lambda b: lax.dynamic_update_index_in_dim(b, node, steps + 1, 0),
-            lambda b: b,
-            buf,
-        )
-        return node, steps + 1, buf
+        for _ in range(unroll):
+            go = walking(node, steps)
+            k = pred[tuple(node)].astype(jnp.int32)
+            nxt = jnp.clip(node - off[jnp.maximum(k, 0)], 0, dims - 1)
+            node = jnp.where(go, nxt, node)
+            row = jnp.where(go & (steps + 1 < max_len), steps + 1, max_len)
+            buf = lax.dynamic_update_index_in_dim(buf, node, row, 0)
+            steps = steps + go.astype(jnp.int32)
+        return node, steps, buf
 
     node, hops, buf = lax.while_loop(cond, body, (goal, jnp.int32(0), buf0))
-    return hops, buf, jnp.all(node == start)
+    return hops, buf[:max_len], jnp.all(node == start)
 
 
 def _backtrack_doubling(pred, off, start, goal, found, max_len):
@@ -291,7 +446,9 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner, ex
             [_shift(t, tuple(-v for v in o), False) for t, o in zip(tight, offsets, strict=True)]
         )
         unit = jnp.where(unit & jnp.isfinite(edge_cost), jnp.asarray(1, dtype), jnp.inf)
-        _, r2, hop_pred = _fixed_point(unit, jnp.zeros((), dtype), d0, goal, offsets, inner)
+        _, r2, hop_pred = _fixed_point(
+            unit, jnp.zeros((), dtype), d0, goal, offsets, inner, boxes=False
+        )
         hops, buf, _ = backtrack(hop_pred, off, start, goal, found, max_len)
         # ``+ 0 * r`` keeps d loop-variant in XLA's eyes (x * 0.0 is not folded for floats)
         return d + jnp.zeros((), d.dtype) * r.astype(d.dtype), hops, buf, jnp.asarray(True), r + r2
@@ -343,6 +500,23 @@ def _sp_bwd(static, saved, g):
 _shortest_path_vjp.defvjp(_sp_fwd, _sp_bwd)
 
 
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def _eval_heuristic(heuristic, shape, goal):
+    """heuristic(coords, goal) as one compiled computation (not op by op)."""
+    coords = jnp.stack(jnp.meshgrid(*[jnp.arange(n) for n in shape], indexing="ij"), -1)
+    return jnp.asarray(heuristic(coords, goal))
+
+
+@jax.jit
+def _any_negative_or_nan(c):
+    return jnp.any(~(c >= 0))
+
+
+@jax.jit
+def _any_nan(h):
+    return jnp.any(jnp.isnan(h))
+
+
 def _concrete(x) -> np.ndarray | None:
     """NumPy value of ``x`` when it is concrete (not traced), else None."""
     if isinstance(x, jax.core.Tracer):
@@ -382,9 +556,10 @@ def shortest_path(
             smaller bound to save memory in large batches (``truncated`` flags overflow).
         inner: relaxation steps per convergence check (static, default 8); the search
             overshoots the converged state by fewer than ``inner`` steps.
-        extract: path read-back (static): ``"loop"`` (a sequential walk, one step per
-            hop; best on CPU), ``"doubling"`` (pointer doubling, log2(N) vectorized
-            gathers, no per-hop loop; best on accelerators) or ``"auto"`` (loop on CPU).
+        extract: path read-back (static): ``"loop"`` (a sequential walk, 8 hops per
+            loop iteration; best on CPU), ``"doubling"`` (pointer doubling, log2(N)
+            vectorized gathers, no per-hop loop) or ``"auto"`` (loop on CPU, doubling
+            elsewhere).
 
     Returns:
         :class:`ShortestPath` (``cost``, ``path``, ``length``, ``found``, ...).
@@ -413,9 +588,9 @@ def shortest_path(
             f"offsets must be an int array of shape (K, ndim) = ({edge_cost.shape[0]}, {ndim}),"
             f" got {offs_np.dtype} {offs_np.shape}"
         )
-    c_np = _concrete(edge_cost)
-    if c_np is not None and (np.any(c_np < 0) or np.any(np.isnan(c_np))):
-        raise ValueError("edge_cost must be >= 0 or inf (valid range [0, inf]); got negative/NaN")
+    # validity flags are computed on the device (no copy of the costs to the host) and
+    # read after the search is dispatched, so that checking costs almost nothing
+    bad_cost = None if isinstance(edge_cost, jax.core.Tracer) else _any_negative_or_nan(edge_cost)
     for name, p in (("start", start), ("goal", goal)):
         p_np = _concrete(p)
         if p_np is not None:
@@ -444,15 +619,12 @@ def shortest_path(
     if heuristic is None:
         h = jnp.zeros((), cost_in.dtype)
     elif callable(heuristic):
-        coords = jnp.stack(jnp.meshgrid(*[jnp.arange(n) for n in shape], indexing="ij"), -1)
-        h = jnp.asarray(heuristic(coords, jnp.asarray(goal)))
+        h = _eval_heuristic(heuristic, tuple(shape), jnp.asarray(goal))
     else:
         h = jnp.asarray(heuristic)
     if h.ndim and h.shape != shape:
         raise ValueError(f"heuristic must have the grid shape {shape}, got {h.shape}")
-    h_np = _concrete(h)
-    if h_np is not None and np.any(np.isnan(h_np)):
-        raise ValueError("heuristic must not be NaN (valid range [-inf, inf])")
+    bad_h = None if isinstance(h, jax.core.Tracer) else _any_nan(h)
     if ndim == 1:
         h = h[..., None] if h.ndim else h
     start = jnp.concatenate([jnp.asarray(start), jnp.zeros(1, jnp.int32)]) if ndim == 1 else start
@@ -463,6 +635,10 @@ def shortest_path(
         offs_in[0, 0] = 1
     static = (tuple(tuple(int(v) for v in o) for o in offs_in), max_len, int(inner), extract)
     res = _shortest_path_vjp(cost_in, jnp.asarray(start), jnp.asarray(goal), h, static)
+    if bad_cost is not None and bool(bad_cost):
+        raise ValueError("edge_cost must be >= 0 or inf (valid range [0, inf]); got negative/NaN")
+    if bad_h is not None and bool(bad_h):
+        raise ValueError("heuristic must not be NaN (valid range [-inf, inf])")
     if ndim == 1:
         res = res._replace(path=res.path[:, :1])
     return res

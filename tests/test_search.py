@@ -283,3 +283,34 @@ def test_gradient_of_cost_matches_central_differences():
         cm[idx] -= eps
         fd = (float(f(cp)) - float(f(cm))) / (2 * eps)
         np.testing.assert_allclose(grad[idx], fd, atol=1e-6)
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.integers(0, 10_000))
+def test_growing_boxes_on_larger_grids(seed):
+    """Grids with a side >= 8 relax on growing boxes around the start while the reachable
+    region fits one; same optimum as scipy, and the same result (cost, path, steps) as the
+    batched relaxation (which always works on the whole grid)."""
+    rng = np.random.default_rng(seed)
+    shape = (12, 9, 10)
+    offsets = ojax.grid_offsets(3, 6)
+    cost = rng.uniform(0.1, 2.0, (6,) + shape)
+    cost[rng.random(cost.shape) < 0.15] = np.inf
+    starts = np.stack([rng.integers(0, n, 3) for n in shape], -1)
+    starts[0] = 0  # a corner start: the boxes grow from one side
+    goals = np.stack([rng.integers(0, n, 3) for n in shape], -1)
+
+    def solve(s, g):
+        return ojax.shortest_path(cost, offsets, s, g, max_len=64)
+
+    batch = jax.vmap(solve)(starts, goals)
+    for i in range(3):
+        r = solve(starts[i], goals[i])
+        ref = scipy_cost(cost, offsets, starts[i], goals[i])
+        assert bool(r.found) == np.isfinite(ref)
+        if np.isfinite(ref):
+            np.testing.assert_allclose(float(r.cost), ref, rtol=1e-12)
+            L = int(r.length)
+            np.testing.assert_allclose(path_cost(cost, offsets, r.path, L), ref, rtol=1e-12)
+        np.testing.assert_array_equal(np.asarray(batch.path[i]), np.asarray(r.path))
+        assert float(batch.cost[i]) == float(r.cost) and int(batch.rounds[i]) == int(r.rounds)
