@@ -509,7 +509,9 @@ def _eval_heuristic(heuristic, shape, goal):
 
 @jax.jit
 def _any_negative_or_nan(c):
-    return jnp.any(~(c >= 0))
+    # two float reductions (vectorized) instead of a boolean one: the sum is NaN iff a
+    # cost is NaN or both +inf and -inf occur, and -inf is caught by the minimum
+    return (jnp.min(c) < 0) | jnp.isnan(jnp.sum(c))
 
 
 @jax.jit
