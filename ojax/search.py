@@ -144,7 +144,7 @@ def _windows(offsets, pad, shape):
     ]
 
 
-def _relax(cin, h, d0, goal_flat, offsets, inner, batched: bool, boxes: bool = True):
+def _relax(cin, h, d0, goal_flat, offsets, inner, batched: bool, boxes: bool = True, start=None):
     """Dense label correcting, for one problem or a batch with a trailing batch axis.
 
     Arguments:
@@ -156,6 +156,7 @@ def _relax(cin, h, d0, goal_flat, offsets, inner, batched: bool, boxes: bool = T
         batched: static; False: no batch axis anywhere (d0 (*grid), goal_flat (),
             h () or (*grid)): a trailing unit axis would defeat vectorization on CPU.
         boxes: static; relax on growing boxes around the start first (unbatched only).
+        start: (ndim,) int start point for the boxes (default: the argmin of d0).
 
     Each step is one fused pass ``d[v] = min(d[v], min_k d[v - o_k] + cin_k[v])`` over
     the inf-padded labels (every cost read once per step, for all B members at once:
@@ -245,7 +246,9 @@ def _relax(cin, h, d0, goal_flat, offsets, inner, batched: bool, boxes: bool = T
         # finite labels, so while that region fits a box of static extent E, the steps
         # run on the box only (a dynamic origin; the rest of the grid is inf and stays).
         dims = jnp.asarray(shape, jnp.int32)
-        s_idx = jnp.stack(jnp.unravel_index(jnp.argmin(d0.reshape(-1)), shape)).astype(jnp.int32)
+        if start is None:
+            start = jnp.stack(jnp.unravel_index(jnp.argmin(d0.reshape(-1)), shape))
+        s_idx = jnp.asarray(start).astype(jnp.int32)
         reach = jnp.asarray(pad, jnp.int32)
         for ext in _box_extents(shape, pad):
             E = jnp.asarray(ext, jnp.int32)
@@ -297,7 +300,7 @@ def _tight_pred(dp, cb, wins, pad):
     return arg
 
 
-def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True):
+def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None):
     """Relax until no label that can still improve the goal changes (<= N + 1 rounds).
 
     One problem: edge_cost (K, *grid), h () or (*grid), d0 (*grid), goal (ndim,).
@@ -311,19 +314,19 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True):
     shape = d0.shape
     goal_flat = jnp.ravel_multi_index(tuple(goal), shape, mode="clip").astype(jnp.int32)
 
-    def one(c, h, d0, gf):
-        return _relax(_incoming(c, offsets), h, d0, gf, offsets, inner, False, boxes)
+    def one(c, h, d0, gf, s):
+        return _relax(_incoming(c, offsets), h, d0, gf, offsets, inner, False, boxes, s)
 
     @jax.custom_batching.custom_vmap
-    def solve(c, h, d0, gf):
-        return one(c, h, d0, gf)
+    def solve(c, h, d0, gf, s):
+        return one(c, h, d0, gf, s)
 
     @solve.def_vmap
-    def _rule(axis_size, in_batched, c, h, d0, gf):
-        c_b, h_b, d_b, g_b = in_batched
+    def _rule(axis_size, in_batched, c, h, d0, gf, s):
+        c_b, h_b, d_b, g_b, _ = in_batched
         if c_b:  # different costs per member: nothing to share
             axes = tuple(0 if b else None for b in in_batched)
-            return jax.vmap(one, in_axes=axes)(c, h, d0, gf), (True, True, True)
+            return jax.vmap(one, in_axes=axes)(c, h, d0, gf, s), (True, True, True)
         B = axis_size
         dT = jnp.moveaxis(d0 if d_b else jnp.broadcast_to(d0, (B,) + d0.shape), 0, -1)
         if h_b:
@@ -334,7 +337,13 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True):
         d, r, p = _relax(_incoming(c, offsets), hT, dT, gf, offsets, inner, True)
         return (jnp.moveaxis(d, -1, 0), r, jnp.moveaxis(p, -1, 0)), (True, True, True)
 
-    return solve(edge_cost, h, d0, goal_flat)
+    if start is None:  # the argmin of d0 (one start); unused without boxes
+        start = (
+            jnp.stack(jnp.unravel_index(jnp.argmin(d0.reshape(-1)), shape))
+            if boxes
+            else jnp.zeros(len(shape), jnp.int32)
+        )
+    return solve(edge_cost, h, d0, goal_flat, jnp.asarray(start).astype(jnp.int32))
 
 
 def _backtrack(pred, off, start, goal, found, max_len, unroll: int = 8):
@@ -422,7 +431,7 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner, ex
     d0 = jnp.full(N, jnp.inf, dtype).at[start_flat].set(jnp.where(inside, 0.0, jnp.inf))
     d0 = d0.reshape(shape)
 
-    d, rounds, pred = _fixed_point(edge_cost, h, d0, goal, offsets, inner)
+    d, rounds, pred = _fixed_point(edge_cost, h, d0, goal, offsets, inner, start=start)
     cost = d.reshape(-1)[goal_flat]
     found = jnp.isfinite(cost) & inside
     off = jnp.asarray(np.asarray(offsets, np.int32).reshape(len(offsets), ndim))
