@@ -3,190 +3,16 @@
     python experiments/bench_search.py --json bench_search_cpu.json          # 2-core CPU
     python experiments/bench_search.py --json bench_search_gpu.json --gpu    # accelerator
 
-CPU: a corner-to-corner search on a random 64^3 26-connected grid (cost = step length x
-U[1, 2]) against scipy.sparse.csgraph.dijkstra from the same start (CSR construction
-excluded), same optimum; networkx.astar_path on a 24^3 grid; vmap over 64 start/goal
-pairs and over 64 cost arrays against one-at-a-time; plan_gait end to end (n = 32).
-GPU: the same on a 100^3 grid (the scipy peer runs on the host CPU).
-Times are medians of --repeats runs after a warm-up; compile time is reported apart.
+Runs :func:`ojax.benchmarks.search.measure` (also part of ``ojax bench``) and writes the JSON
+after every section (atomically), so a time-out keeps the sections already measured.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
-import tempfile
-import time
 
-import jax
-import jax.numpy as jnp
-import numpy as np
-
-import ojax
-
-
-def timed(fn, repeats):
-    """(median seconds, first-call seconds incl. compile, result)."""
-    t0 = time.perf_counter()
-    out = jax.block_until_ready(fn())
-    first = time.perf_counter() - t0
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = jax.block_until_ready(fn())
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts)), first, out
-
-
-def random_grid(n, seed=0, batch=None, dtype=np.float32):
-    offsets = ojax.grid_offsets(3, 26)
-    lengths = np.linalg.norm(offsets, axis=1).reshape(-1, 1, 1, 1)
-    rng = np.random.default_rng(seed)
-    size = (len(offsets), n, n, n) if batch is None else (batch, len(offsets), n, n, n)
-    return offsets, (lengths * rng.uniform(1.0, 2.0, size)).astype(dtype)
-
-
-def octile(coords, goal):
-    """Admissible here (cost >= step length): cheapest cover of the displacement."""
-    a = jnp.sort(jnp.abs(coords - goal), axis=-1).astype(jnp.float32)
-    r2, r3 = np.float32(np.sqrt(2.0)), np.float32(np.sqrt(3.0))
-    return (a[..., 2] - a[..., 1]) + r2 * (a[..., 1] - a[..., 0]) + r3 * a[..., 0]
-
-
-def csr(cost, offsets):
-    import scipy.sparse as sp
-
-    shape = cost.shape[1:]
-    idx = np.arange(int(np.prod(shape))).reshape(shape)
-    rows, cols, vals = [], [], []
-    for k, o in enumerate(offsets):
-        src = tuple(slice(max(0, -a), n - max(0, a)) for a, n in zip(o, shape, strict=True))
-        dst = tuple(slice(max(0, a), n - max(0, -a)) for a, n in zip(o, shape, strict=True))
-        rows.append(idx[src].ravel())
-        cols.append(idx[dst].ravel())
-        vals.append(cost[k][src].ravel().astype(np.float64))
-    N = idx.size
-    return sp.csr_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(N, N)
-    )
-
-
-def bench_single(n, repeats, out):
-    from scipy.sparse.csgraph import dijkstra
-
-    offsets, cost = random_grid(n)
-    c = jnp.asarray(cost)
-    s, g = jnp.zeros(3, jnp.int32), jnp.full(3, n - 1, jnp.int32)
-    A = csr(cost, offsets)
-    t_sp, _, d = timed(lambda: dijkstra(A, indices=0), repeats)
-    ref = float(d[-1])
-    res = {"grid": f"{n}^3", "connectivity": 26, "scipy_dijkstra_s": t_sp, "optimum": ref}
-    for name, h in (("ojax", None), ("ojax_astar_octile", octile)):
-        t, first, r = timed(lambda h=h: ojax.shortest_path(c, offsets, s, g, h), repeats)
-        res[f"{name}_s"] = t
-        res[f"{name}_compile_s"] = first - t
-        res[f"{name}_steps"] = int(r.rounds)
-        res[f"{name}_cost"] = float(r.cost)
-        res[f"{name}_rel_err"] = abs(float(r.cost) - ref) / ref
-        res[f"{name}_vs_scipy"] = t / t_sp  # < 1: faster than scipy
-    out["single"] = res
-    print(json.dumps(res, indent=1))
-
-
-def bench_networkx(n, repeats, out):
-    import networkx as nx
-
-    offsets, cost = random_grid(n, seed=1)
-    G = nx.DiGraph()
-    shape = (n, n, n)
-    for k, o in enumerate(offsets):
-        for u in np.ndindex(shape):
-            v = tuple(int(a + b) for a, b in zip(u, o, strict=True))
-            if all(0 <= vi < n for vi in v):
-                G.add_edge(u, v, weight=float(cost[k][u]))
-    goal = (n - 1,) * 3
-
-    def h_nx(u, v):
-        a = sorted(abs(x - y) for x, y in zip(u, v, strict=True))
-        return (a[2] - a[1]) + np.sqrt(2) * (a[1] - a[0]) + np.sqrt(3) * a[0]
-
-    t0 = time.perf_counter()
-    p = nx.astar_path(G, (0, 0, 0), goal, heuristic=h_nx, weight="weight")
-    t_nx = time.perf_counter() - t0  # one run: it takes seconds
-    ref = nx.path_weight(G, p, "weight")
-    c = jnp.asarray(cost)
-    s, g = jnp.zeros(3, jnp.int32), jnp.full(3, n - 1, jnp.int32)
-    t, first, r = timed(lambda: ojax.shortest_path(c, offsets, s, g, octile), repeats)
-    res = {
-        "grid": f"{n}^3",
-        "networkx_astar_s": t_nx,
-        "ojax_astar_s": t,
-        "ojax_compile_s": first - t,
-        "speedup_vs_networkx": t_nx / t,
-        "rel_err": abs(float(r.cost) - ref) / ref,
-    }
-    out["networkx"] = res
-    print(json.dumps(res, indent=1))
-
-
-def bench_batch(n, batch, repeats, out):
-    offsets, cost = random_grid(n, seed=2)
-    c = jnp.asarray(cost)
-    # the batch of cost arrays is drawn on the device (64 x 26 x 100^3 would be 7 GB on host)
-    lengths = jnp.asarray(np.linalg.norm(offsets, axis=1), jnp.float32).reshape(1, -1, 1, 1, 1)
-    u = jax.random.uniform(jax.random.key(3), (batch, len(offsets), n, n, n), jnp.float32, 1, 2)
-    cs = jax.block_until_ready(lengths * u)
-    del u
-    rng = np.random.default_rng(4)
-    starts = jnp.asarray(rng.integers(0, n, (batch, 3)), jnp.int32)
-    goals = jnp.asarray(rng.integers(0, n, (batch, 3)), jnp.int32)
-    L = 4 * n  # paths here have at most ~2n nodes; keeps the batch's path buffers small
-
-    def one(cc, s, g):
-        return ojax.shortest_path(cc, offsets, s, g, max_len=L)
-
-    pairs = jax.jit(jax.vmap(one, in_axes=(None, 0, 0)))
-    costs_b = jax.jit(jax.vmap(one, in_axes=(0, None, None)))
-    single = jax.jit(one)
-    k = min(batch, 8)  # the one-at-a-time rate, from k different problems
-    t_pairs, _, rp = timed(lambda: pairs(c, starts, goals), repeats)
-    t_costs, _, rc = timed(lambda: costs_b(cs, starts[0], goals[0]), repeats)
-    t_1p, _, _ = timed(lambda: [single(c, starts[i], goals[i]) for i in range(k)], repeats)
-    t_1c, _, _ = timed(lambda: [single(cs[i], starts[0], goals[0]) for i in range(k)], repeats)
-    assert bool(jnp.all(rp.found)) and bool(jnp.all(rc.found))
-    for i in range(min(3, batch)):  # batched == one at a time
-        assert float(rp.cost[i]) == float(single(c, starts[i], goals[i]).cost)
-        assert float(rc.cost[i]) == float(single(cs[i], starts[0], goals[0]).cost)
-    res = {
-        "grid": f"{n}^3",
-        "batch": batch,
-        "pairs_batch_s": t_pairs,
-        "pairs_one_at_a_time_s_each": t_1p / k,
-        "pairs_throughput_ratio": (t_1p / k) * batch / t_pairs,
-        "costs_batch_s": t_costs,
-        "costs_one_at_a_time_s_each": t_1c / k,
-        "costs_throughput_ratio": (t_1c / k) * batch / t_costs,
-    }
-    out["batch"] = res
-    print(json.dumps(res, indent=1))
-
-
-def bench_gait(n, repeats, out):
-    design = ojax.ArmDesign()
-    t, first, plan = timed(lambda: ojax.plan_gait(design, n=n), repeats)
-    res = {
-        "n": n,
-        "nodes": n**3,
-        "plan_gait_s": t,
-        "plan_gait_compile_s": first - t,
-        "found": bool(plan.found),
-        "thrust_strength_m3": float(plan.thrust.strength),
-        "drag_strength_m3": float(plan.drag.strength),
-    }
-    out["plan_gait"] = res
-    print(json.dumps(res, indent=1))
+from ojax.benchmarks.search import measure
+from ojax.chunkstore import save_json_atomic
 
 
 def main() -> None:
@@ -196,37 +22,7 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--quick", action="store_true", help="tiny sizes (smoke test)")
     a = p.parse_args()
-    n_single = 16 if a.quick else (100 if a.gpu else 64)
-    n_batch = 8 if a.quick else (100 if a.gpu else 24)
-    out = {
-        "backend": jax.default_backend(),
-        "device": str(jax.devices()[0].device_kind),
-        "jax": jax.__version__,
-        "python": platform.python_version(),
-        "cpu_count": os.cpu_count(),
-        "dtype": "float32",
-        "repeats": a.repeats,
-    }
-    runs = [
-        ("single", lambda: bench_single(n_single, a.repeats, out)),
-        ("networkx", lambda: bench_networkx(8 if a.quick else 24, a.repeats, out)),
-        ("batch", lambda: bench_batch(n_batch, 8 if a.quick else 64, a.repeats, out)),
-        ("plan_gait", lambda: bench_gait(8 if a.quick else 32, a.repeats, out)),
-    ]
-    d = os.path.dirname(os.path.abspath(a.json))
-    os.makedirs(d, exist_ok=True)
-    for name, fn in runs:
-        if a.gpu and name == "networkx":
-            continue  # a host-only peer; its CPU number is in the CPU run
-        try:  # one failing section (e.g. out of memory) must not lose the others
-            fn()
-        except Exception as e:  # noqa: BLE001
-            out[name] = {"error": f"{type(e).__name__}: {str(e)[:500]}"}
-            print(f"[{name}] failed: {out[name]['error']}")
-        fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")  # after every section (atomic)
-        with os.fdopen(fd, "w") as f:
-            json.dump(out, f, indent=2)
-        os.replace(tmp, a.json)
+    measure(a.gpu, a.quick, a.repeats, on_section=lambda out: save_json_atomic(a.json, out))
     print(f"wrote {a.json}")
 
 

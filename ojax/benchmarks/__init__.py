@@ -23,6 +23,7 @@ from ojax.benchmarks._util import machine, row, timeit
 #: name -> module, in the order ``ojax bench`` runs them.
 BENCHMARKS = {
     "workspace": "ojax.benchmarks.workspace",
+    "search": "ojax.benchmarks.search",
     "crawl_sweep": "ojax.benchmarks.crawl_sweep",
     "arm_sweep": "ojax.benchmarks.arm_sweep",
     "trajopt": "ojax.benchmarks.trajopt",
