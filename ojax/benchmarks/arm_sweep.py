@@ -60,7 +60,7 @@ def run(quick: bool = False, gpu: bool = False) -> list[dict]:
                     notes=f"run {r.run_s:.2f} s; {int(np.sum(r.outputs.found))} with a gait")
             )  # fmt: skip
         return rows
-    plan = [(16, 16, 4)] if quick else [(16, 64, 8), (32, 16, 4), (64, 4, 2)]
+    plan = [(8, 8, 4)] if quick else [(16, 64, 8), (32, 16, 4), (64, 4, 2)]
     for grid, n_designs, loop_designs in plan:
         b, lp, c, found = _per_design(grid, n_designs, loop_designs)
         rows.append(

@@ -55,7 +55,11 @@ def measure(
     # CPU: 1024+ hung XLA:CPU's thread pool on this 2-core machine (BENCHMARKS.md, MJX)
     batches = batches or ([1, 64, 1024, 4096, 32768] if gpu else [1, 64, 256])
     steps = steps or (100 if gpu else 20)
-    c_batches = contact_batches or ([512, 4096, 32768] if gpu else [512, 4096])
+    c_batches = (
+        contact_batches
+        if contact_batches is not None
+        else ([512, 4096, 32768] if gpu else [512, 4096])
+    )
 
     m = mujoco.MjModel.from_xml_string(ojax.robot_mjcf(mode="crawl", timestep=0.002))
     mx = mjx.put_model(m)
@@ -145,26 +149,27 @@ def measure(
         print(
             f"check batch {B:6d}: {B / t:12.0f} configurations/s (compile+first {compile_s:.1f} s)"
         )
-    mf = mujoco.MjModel.from_xml_string(ojax.robot_mjcf(mode="full", margin=0.02))
-    df = mujoco.MjData(mf)
-    hinge = [mf.jnt_qposadr[mf.joint(f"q{i}_{s}").id] for s in "LR" for i in range(3)]
-    slide = [mf.jnt_qposadr[mf.joint(f"s{i}_{s}").id] for s in "LR" for i in range(3)]
-    nC = 2000
-    q = rng.uniform(0.0, 1.2, (nC, 3))
-    H = np.asarray(ojax.tower_height(arm.theta_int + q, arm)) - float(
-        ojax.tower_height(arm.theta_int, arm)
-    )
+    if c_batches:  # the C peer of the contact check
+        mf = mujoco.MjModel.from_xml_string(ojax.robot_mjcf(mode="full", margin=0.02))
+        df = mujoco.MjData(mf)
+        hinge = [mf.jnt_qposadr[mf.joint(f"q{i}_{s}").id] for s in "LR" for i in range(3)]
+        slide = [mf.jnt_qposadr[mf.joint(f"s{i}_{s}").id] for s in "LR" for i in range(3)]
+        nC = 2000
+        q = rng.uniform(0.0, 1.2, (nC, 3))
+        H = np.asarray(ojax.tower_height(arm.theta_int + q, arm)) - float(
+            ojax.tower_height(arm.theta_int, arm)
+        )
 
-    def c_loop():
-        for k in range(nC):  # bounded
-            df.qpos[hinge] = np.tile(q[k], 2)
-            df.qpos[slide] = np.tile(H[k], 2)
-            mujoco.mj_kinematics(mf, df)
-            mujoco.mj_collision(mf, df)
+        def c_loop():
+            for k in range(nC):  # bounded
+                df.qpos[hinge] = np.tile(q[k], 2)
+                df.qpos[slide] = np.tile(H[k], 2)
+                mujoco.mj_kinematics(mf, df)
+                mujoco.mj_collision(mf, df)
 
-    t = _median_time(c_loop, repeats)
-    results["c_contact_loop"].append(dict(batch=nC, seconds=t, configs_per_s=nC / t, threads=1))
-    print(f"C contact loop: {nC / t:12.0f} configurations/s (1 thread)")
+        t = _median_time(c_loop, repeats)
+        results["c_contact_loop"].append(dict(batch=nC, seconds=t, configs_per_s=nC / t, threads=1))
+        print(f"C contact loop: {nC / t:12.0f} configurations/s (1 thread)")
 
     dev = jax.devices()[0]
     results["meta"] = dict(
@@ -189,7 +194,8 @@ def measure(
 def run(quick: bool = False, gpu: bool = False) -> list[dict]:
     """Rows for ``ojax bench``: env-steps/s vs ``mujoco.rollout``; contact checks vs a C loop."""
     if quick:
-        return rows(measure(gpu, [1024] if gpu else [64], 10, 2, [4096] if gpu else [512], [64]))
+        # a smoke run: one MJX compilation; the contact check only in full runs
+        return rows(measure(gpu, [1024] if gpu else [64], 10, 2, [], [64]))
     return rows(measure(gpu))
 
 
@@ -209,7 +215,7 @@ def rows(res: dict) -> list[dict]:
                 f"{peer['threads']} threads", None if peer is None else peer["env_steps_per_s"],
                 compile_s=r["compile_s"], notes="" if r["finite"] else "non-finite state!")
         )  # fmt: skip
-    loop = res["c_contact_loop"][0]["configs_per_s"]
+    loop = res["c_contact_loop"][0]["configs_per_s"] if res["contact_check"] else None
     for r in res["contact_check"]:
         out.append(
             row("mjx_contacts", f"batch {r['batch']}", "configurations/s", r["configs_per_s"],

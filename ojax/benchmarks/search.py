@@ -70,7 +70,7 @@ def csr(cost, offsets):
     )
 
 
-def bench_single(n, repeats, out):
+def bench_single(n, repeats, out, astar: bool = True):
     from scipy.sparse.csgraph import dijkstra
 
     offsets, cost = random_grid(n)
@@ -80,7 +80,7 @@ def bench_single(n, repeats, out):
     t_sp, _, d = timed(lambda: dijkstra(A, indices=0), repeats)
     ref = float(d[-1])
     res = {"grid": f"{n}^3", "connectivity": 26, "scipy_dijkstra_s": t_sp, "optimum": ref}
-    for name, h in (("ojax", None), ("ojax_astar_octile", octile)):
+    for name, h in (("ojax", None), ("ojax_astar_octile", octile))[: 2 if astar else 1]:
         t, first, r = timed(lambda h=h: ojax.shortest_path(c, offsets, s, g, h), repeats)
         res[f"{name}_s"] = t
         res[f"{name}_compile_s"] = first - t
@@ -204,11 +204,13 @@ def measure(gpu: bool = False, quick: bool = False, repeats: int = 5, on_section
         "repeats": repeats,
     }
     runs = [
-        ("single", lambda: bench_single(n_single, repeats, out)),
-        ("networkx", lambda: bench_networkx(8 if quick else 24, repeats, out)),
-        ("batch", lambda: bench_batch(n_batch, 8 if quick else 64, repeats, out)),
+        ("single", lambda: bench_single(n_single, repeats, out, astar=not quick)),
+        ("networkx", lambda: bench_networkx(24, repeats, out)),
+        ("batch", lambda: bench_batch(n_batch, 64, repeats, out)),
         ("plan_gait", lambda: bench_gait(8 if quick else 32, repeats, out)),
     ]
+    if quick:  # a smoke run: two compilations (one search, one plan) instead of seven
+        runs = [runs[0], runs[3]]
     for name, fn in runs:
         if gpu and name == "networkx":
             continue  # a host-only peer; its CPU number is in the CPU run
@@ -230,6 +232,8 @@ def rows(out: dict) -> list[dict]:
     s = out.get("single", {})
     if "ojax_s" in s:
         for name, label in (("ojax", "Jacobi"), ("ojax_astar_octile", "A*, octile heuristic")):
+            if f"{name}_s" not in s:
+                continue
             r.append(
                 row("search", f"{s['grid']} corner to corner, {label}", "s", s[f"{name}_s"],
                     "scipy Dijkstra (CSR built outside)", s["scipy_dijkstra_s"],

@@ -170,19 +170,24 @@ def run(quick: bool = False, gpu: bool = False, designs=None, n_loop=None, K: in
     n_loop = n_loop or (32 if gpu else (4 if quick else 8))
     steps = (60, 30) if quick else (200, 100)
     conv = bench_converge(K, steps, repeats)
-    bat = bench_batch(B, min(n_loop, B), K, steps, repeats)
+    # a smoke run (--quick) skips the batch: one compilation instead of two
+    bat = None if quick and designs is None else bench_batch(B, min(n_loop, B), K, steps, repeats)
     if details is not None:
         details.update(converge=conv, batch=bat)
     case = f"default arm, K={K}, {steps[0]} Adam + {steps[1]} L-BFGS"
-    return [
+    out = [
         row("trajopt", case, "time to converge (s)", conv["run_s (median)"],
             "scipy L-BFGS-B, same jitted value_and_grad, host loop",
             conv["scipy_lbfgsb_time_to_same_objective_s"], higher_is_better=False,
             compile_s=conv["compile_s (first - run)"],
             notes=f"{conv['steps_to_within_1e-4']} steps to 1e-4 of the final objective"),
-        row("trajopt", f"{B} designs, one vmapped call vs one at a time", "designs/s",
-            bat["batched_designs_per_s"], "one design at a time (same compiled optimizer)",
-            bat["loop_designs_per_s"],
-            compile_s=bat["batched_first_call_s"] - bat["batched_s (median)"],
-            notes=f"loop timed on {bat['loop_designs_timed']} designs"),
     ]  # fmt: skip
+    if bat is not None:
+        out.append(
+            row("trajopt", f"{B} designs, one vmapped call vs one at a time", "designs/s",
+                bat["batched_designs_per_s"], "one design at a time (same compiled optimizer)",
+                bat["loop_designs_per_s"],
+                compile_s=bat["batched_first_call_s"] - bat["batched_s (median)"],
+                notes=f"loop timed on {bat['loop_designs_timed']} designs")
+        )  # fmt: skip
+    return out
