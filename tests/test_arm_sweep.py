@@ -96,7 +96,7 @@ def test_infeasible_design_is_masked_not_nan():
 def _sweep_cmd(out: Path):
     return [
         sys.executable, "-m", "ojax", "sweep", "arm", "--n-designs", "128", "--grid", "10",
-        "--chunk", "4", "--seed", "5", "--out", str(out), "--no-progress",
+        "--chunk", "4", "--seed", "5", "--contact-check", "0", "--out", str(out), "--no-progress",
     ]  # fmt: skip
 
 
@@ -132,3 +132,16 @@ def test_sweep_resumes_after_kill_with_identical_results(tmp_path):
         text=True, timeout=600,
     )  # fmt: skip
     assert r.returncode == 2 and "another configuration" in r.stderr
+
+
+def test_contact_check_of_the_best_designs(tmp_path):
+    from ojax.commands.arm_sweep import run_arm_experiment
+
+    cfg = _cfg(n_designs=4, grid=4, chunk=4, seed=2)
+    m = run_arm_experiment(cfg, tmp_path, progress=False, top_k=2, contact_k=1)
+    c = m["contact_check_of_best"]
+    assert c["n_checked"] == 1 and 0 <= c["n_colliding"] <= 1
+    row = m["best"][0]
+    assert row["contact_free"] == (min(row["min_distance_m"].values()) >= 0.0)
+    assert set(row["min_distance_m"]) == {"arm_body", "arm_arm", "arm_leg", "arm_ground"}
+    assert "contact_free" not in m["best"][1]

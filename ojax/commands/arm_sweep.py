@@ -13,7 +13,33 @@ from ojax.commands.sweep import register_sweep
 _MM = 1e3
 
 
-def run_arm_experiment(config: dict, out: Path, progress: bool = True, top_k: int = 10) -> dict:
+def contact_check_best(r, best: list[dict], k: int, grid: int) -> dict:
+    """MJX contact check of the planned cycles of the ``k`` best designs (in place on ``best``).
+
+    The MJCF geometry depends on the design, so contacts cannot be vmapped over a design
+    batch; the best designs are checked one by one (same compiled MJX function: the model
+    sizes do not change). Each checked row gains ``contact_free`` and ``min_distance_m``.
+    """
+    from ojax.arm_sweep import design_at
+    from ojax.gait import plan_gait
+    from ojax.mjx.contact import CATEGORIES, check_contacts
+
+    n_bad = 0
+    for row in best[:k]:
+        d = design_at(r.designs, row["index"])
+        plan = plan_gait(d, n=grid)
+        L = int(plan.cycle.length)
+        rep = check_contacts(np.asarray(plan.cycle.q)[: max(L, 1)], d)
+        dist = np.asarray(rep.distance).min(axis=0)
+        row["contact_free"] = not bool(np.asarray(rep.any).any())
+        row["min_distance_m"] = {c: float(v) for c, v in zip(CATEGORIES, dist, strict=True)}
+        n_bad += not row["contact_free"]
+    return {"n_checked": min(k, len(best)), "n_colliding": n_bad}
+
+
+def run_arm_experiment(
+    config: dict, out: Path, progress: bool = True, top_k: int = 10, contact_k: int = 3
+) -> dict:
     """Run the sweep of ``config`` into ``out``; resumes from ``out/chunks`` if present.
 
     Writes ``arm_sweep.npz`` (designs and per-design results), ``arm_sweep.json``
@@ -35,6 +61,7 @@ def run_arm_experiment(config: dict, out: Path, progress: bool = True, top_k: in
     save_npz_atomic(out / "arm_sweep.npz", arrays)
     plot_thrust_vs_parameters(vals, r.rows, out / "arm_sweep_params.png")
     best = best_arm_designs(r, top_k)
+    contacts = contact_check_best(r, best, contact_k, config["grid"]) if contact_k > 0 else None
     plans, spaces, titles = [], [], []
     for row in best[:3]:
         d = design_at(r.designs, row["index"])
@@ -58,6 +85,7 @@ def run_arm_experiment(config: dict, out: Path, progress: bool = True, top_k: in
         "per_design_ms": 1e3 * r.run_s / r.n,
         "wall_s": time.perf_counter() - t0,
         "best": best,
+        "contact_check_of_best": contacts,
     }
     save_json_atomic(out / "arm_sweep.json", metrics)
     print(
@@ -72,6 +100,11 @@ def run_arm_experiment(config: dict, out: Path, progress: bool = True, top_k: in
             f"{b['a'] * _MM:5.1f}  {b['b'] * _MM:5.1f}  {b['L_s'] * _MM:5.1f}  {b['L_p'] * _MM:5.1f}"
             f"  {b['plate_area'] * _MM**2:6.0f}  {np.degrees(b['q_span']):4.0f}  "
             f"{b['thrust'] * _MM**3:8.1f}  {b['drag'] * _MM**3:6.1f}  {b['net'] * _MM**3:7.1f}"
+        )
+    if contacts is not None:
+        print(
+            f"MJX contact check of the {contacts['n_checked']} best planned cycles: "
+            f"{contacts['n_colliding']} collide (arm-body, arm-arm, arm-leg, arm-ground)"
         )
     print(f"wrote {out}")
     return metrics
@@ -108,10 +141,19 @@ def _configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sides", type=int, default=None, help="polygon sides n (static)")
     p.add_argument("--method", default=None, help="random or grid")
     p.add_argument("--out", default="results/sweep_arm")
+    p.add_argument(
+        "--contact-check",
+        type=int,
+        default=3,
+        dest="contact_k",
+        help="MJX contact check of the planned cycles of the K best designs (0: none)",
+    )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(
         func=lambda a: (
-            run_arm_experiment(config_from_args(a), Path(a.out), progress=not a.no_progress),
+            run_arm_experiment(
+                config_from_args(a), Path(a.out), progress=not a.no_progress, contact_k=a.contact_k
+            ),
             0,
         )[1]
     )
