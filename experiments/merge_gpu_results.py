@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from ojax.benchmarks import crawl_sweep, mjx
+from ojax.benchmarks import crawl_sweep, mjx, search
 from ojax.chunkstore import save_json_atomic
 
 
@@ -26,7 +26,8 @@ def main(argv=None) -> int:
     p.add_argument("--trajopt", default=None)
     p.add_argument("--mjx", default=None)
     p.add_argument("--crawl", default=None)
-    p.add_argument("--search", default=None, help="bench_search.py JSON (converted if possible)")
+    p.add_argument("--search", default=None, help="bench_search.py JSON")
+    p.add_argument("--search-note", default="", help="appended to the notes of the search rows")
     a = p.parse_args(argv)
     recs = [json.load(open(f)) for f in a.suite]
     out = {"date": recs[0]["date"], "machine": recs[0]["machine"], "quick": False, "rows": []}
@@ -40,8 +41,10 @@ def main(argv=None) -> int:
         out["rows"] += mjx.rows(json.load(open(a.mjx)))
     if a.search:
         s = json.load(open(a.search))
-        if "rows" in s:
-            out["rows"] += s["rows"]
+        rows = s["rows"] if "rows" in s else search.rows(s)
+        for r in rows:
+            r["notes"] = "; ".join(x for x in (r["notes"], a.search_note) if x)
+        out["rows"] += rows
     out["sources"] = a.suite + [x for x in (a.crawl, a.trajopt, a.mjx, a.search) if x]
     save_json_atomic(a.out, out)
     print(f"wrote {a.out}: {len(out['rows'])} rows")
