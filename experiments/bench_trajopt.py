@@ -9,8 +9,7 @@ B = 256. ``--json FILE`` saves rows and raw numbers.
 
 import argparse
 
-from ojax.benchmarks import format_table
-from ojax.benchmarks._util import machine
+from ojax.benchmarks import format_table, machine
 from ojax.benchmarks.trajopt import run
 from ojax.cli import write_json_atomic
 

@@ -20,7 +20,7 @@ import jax
 import numpy as np
 
 import ojax
-from ojax.benchmarks._util import machine
+from ojax.benchmarks import machine
 from ojax.chunkstore import save_json_atomic
 
 

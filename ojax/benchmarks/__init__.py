@@ -168,7 +168,7 @@ def main(argv=None) -> int:
     return run_cli(build_parser().parse_args(argv))
 
 
-__all__ = ["BENCHMARKS", "main", "render_markdown", "row", "run_benchmarks", "timeit"]
+__all__ = ["BENCHMARKS", "machine", "main", "render_markdown", "row", "run_benchmarks", "timeit"]
 
 if __name__ == "__main__":
     sys.exit(main())
