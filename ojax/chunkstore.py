@@ -49,10 +49,16 @@ def save_npz_atomic(path: Path, arrays: dict) -> None:
     _atomic_write(Path(path), lambda f: np.savez(f, **arrays))
 
 
+def save_text_atomic(path: Path, text: str) -> Path:
+    """Text (UTF-8) to ``path`` through a temporary file and an atomic rename."""
+    data = text.encode()
+    _atomic_write(Path(path), lambda f: f.write(data))
+    return Path(path)
+
+
 def save_json_atomic(path: Path, obj) -> None:
     """JSON to ``path`` through a temporary file and an atomic rename."""
-    data = json.dumps(obj, indent=2, sort_keys=True, default=float).encode()
-    _atomic_write(Path(path), lambda f: f.write(data))
+    save_text_atomic(path, json.dumps(obj, indent=2, sort_keys=True, default=float))
 
 
 class ChunkStore:

@@ -107,11 +107,9 @@ def plot_fig6(data: dict, path) -> Path:
         ax.set_xlabel(r"$\theta$ (deg)")
         ax.set_ylabel("friction force (N)")
         ax.grid(alpha=0.3)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    from ojax.plots import save_figure  # atomic: temp file + rename
+
+    return save_figure(fig, path, dpi=120)
 
 
 def plot_pareto(stride, sway, feasible, pareto, path, max_points: int = 50000) -> Path:
@@ -137,11 +135,9 @@ def plot_pareto(stride, sway, feasible, pareto, path, max_points: int = 50000) -
     ax.set_ylabel("stride per cycle (mm)")
     ax.legend()
     ax.grid(alpha=0.3)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    from ojax.plots import save_figure  # atomic: temp file + rename
+
+    return save_figure(fig, path, dpi=120)
 
 
 def plot_refinement(history, path) -> Path:
@@ -166,8 +162,6 @@ def plot_refinement(history, path) -> Path:
     ax.set_ylabel("stride per cycle (mm)")
     ax.set_title("gradient refinement of the best sweep designs")
     ax.grid(alpha=0.3)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    from ojax.plots import save_figure  # atomic: temp file + rename
+
+    return save_figure(fig, path, dpi=120)

@@ -122,9 +122,9 @@ def update_markdown(md_path, json_paths) -> None:
         text = pre + block + post
     else:
         text = text.rstrip() + "\n\n" + block + "\n"
-    tmp = md_path.with_name(f".{md_path.name}.tmp")
-    tmp.write_text(text)
-    tmp.replace(md_path)
+    from ojax.chunkstore import save_text_atomic
+
+    save_text_atomic(md_path, text)
 
 
 def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:

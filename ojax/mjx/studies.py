@@ -6,31 +6,14 @@ stored in SI; tables and plots show mm and mm/s.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ojax.chunkstore import save_text_atomic
 from ojax.design import ArmDesign, CrawlDesign, Fluid
 
 MM = 1e3
-
-
-def _write_text(path: Path, text: str) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-    return path
-
-
-def _save(fig, path: Path) -> Path:
-    from ojax.plots import save_figure
-
-    return save_figure(fig, path)
 
 
 def crawl_study(
@@ -49,6 +32,7 @@ def crawl_study(
     import matplotlib.pyplot as plt
 
     from ojax.mjx.rollout import analytic_stride, crawl_rollout, no_slip_stride
+    from ojax.plots import save_figure
 
     crawl = CrawlDesign() if crawl is None else crawl
     mus = np.array([0.1, 0.3, 0.5]) if quick else np.round(0.1 * np.arange(1, 6), 2)
@@ -83,8 +67,8 @@ def crawl_study(
             f"| {an['mirrored'][k] * MM:.2f} |"
         )
     out = Path(out)
-    _write_text(out / "crawl_stride.csv", "\n".join(rows) + "\n")
-    _write_text(out / "crawl_stride.md", "\n".join(md) + "\n" + tail + "\n")
+    save_text_atomic(out / "crawl_stride.csv", "\n".join(rows) + "\n")
+    save_text_atomic(out / "crawl_stride.md", "\n".join(md) + "\n" + tail + "\n")
 
     fig, ax = plt.subplots(1, 3, figsize=(14, 4))
     n = mus.shape[0]
@@ -110,7 +94,7 @@ def crawl_study(
                    label=f"toe {mt[k]:.1f}, sole {ms[k]:.1f}")  # fmt: skip
     ax[2].set(xlabel="t (s)", ylabel="torso x (mm)", title="MJX crawl rollouts")
     ax[2].legend(fontsize=8)
-    fig_path = _save(fig, out / "fig_mjx_crawl.png")
+    fig_path = save_figure(fig, out / "fig_mjx_crawl.png")
     best = int(np.argmax(stride))
     return {
         "theta": [theta0, theta1],
@@ -143,6 +127,7 @@ def swim_study(out: Path, quick: bool = False, arm: ArmDesign | None = None) -> 
 
     import ojax
     from ojax.mjx.rollout import swim_rollout
+    from ojax.plots import save_figure
     from ojax.trajectory import DEFAULT_PERIOD
 
     arm = ArmDesign() if arm is None else arm
@@ -165,7 +150,7 @@ def swim_study(out: Path, quick: bool = False, arm: ArmDesign | None = None) -> 
     for k, name in enumerate(names):
         md.append(f"| {name} | {speed[k] * MM:.2f} | {np.degrees(float(r.q_err[k])):.1f} |")
     out = Path(out)
-    _write_text(out / "swim_speed.md", "\n".join(md) + "\n")
+    save_text_atomic(out / "swim_speed.md", "\n".join(md) + "\n")
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     for k, name in enumerate(names):
         ax[0].plot(r.t, np.asarray(r.x[k]) * MM, label=name)
@@ -173,7 +158,7 @@ def swim_study(out: Path, quick: bool = False, arm: ArmDesign | None = None) -> 
     ax[0].set(xlabel="t (s)", ylabel="x (mm)", title="MJX swimming rollouts")
     ax[1].set(xlabel="t (s)", ylabel="forward velocity (mm/s)")
     ax[0].legend(fontsize=8)
-    fig_path = _save(fig, out / "fig_mjx_swim.png")
+    fig_path = save_figure(fig, out / "fig_mjx_swim.png")
     return {
         "gaits": names,
         "speed_mm_s": (speed * MM).tolist(),
