@@ -52,6 +52,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from ojax._backtrack import _backtrack, _backtrack_doubling
+from ojax._blocks import pad_grid, relax_blocks
+from ojax._dense import _incoming, _relax, _shift
 from ojax.design import Array
 
 __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
@@ -68,8 +71,9 @@ class ShortestPath(NamedTuple):
         found: () bool, the goal is reachable (``cost`` finite).
         truncated: () bool, the optimal path has more than ``max_len`` nodes; ``path``
             then holds its last ``max_len`` nodes (ending at the goal).
-        rounds: () int32 Jacobi steps run (diagnostic; a multiple of ``inner``, plus the
-            steps of the zero-cost-tie fallback when it ran).
+        rounds: () int32 relaxation steps run (diagnostic: block-sparse steps, or dense
+            steps, a multiple of ``inner``; plus the steps of the zero-cost-tie fallback
+            when it ran).
     """
 
     cost: Array
@@ -117,196 +121,15 @@ def grid_offsets(ndim: int, connectivity: int | None = None) -> np.ndarray:
 # ----------------------------------------------------------------------------- helpers
 
 
-def _shift(a: Array, r: tuple[int, ...], fill) -> Array:
-    """out[y] = a[y - r] (``fill`` where y - r leaves the array); static r."""
-    if not any(r):
-        return a
-    pads = [(max(ri, 0), max(-ri, 0)) for ri in r]
-    p = jnp.pad(a, pads, constant_values=fill)
-    idx = tuple(slice(max(-ri, 0), max(-ri, 0) + n) for ri, n in zip(r, a.shape, strict=True))
-    return p[idx]
-
-
-def _incoming(edge_cost, offsets):
-    """cin[k][v] = edge_cost[k][v - o_k]: the cost of entering v by move k (inf if none).
-
-    Built once per search, so that every relaxation step reads the costs aligned with its
-    output (no per-move shifted windows of the (K, *grid) array).
-    """
-    return jnp.stack([_shift(edge_cost[k], o, jnp.inf) for k, o in enumerate(offsets)])
-
-
-def _windows(offsets, pad, shape):
-    """Static windows w_k of the padded labels with dp[w_k][v] = d[v - o_k]."""
-    return [
-        tuple(slice(p - oi, p - oi + n) for p, oi, n in zip(pad, o, shape, strict=True))
-        for o in offsets
-    ]
-
-
-def _relax(cin, h, d0, goal_flat, offsets, inner, batched: bool, boxes: bool = True, start=None):
-    """Dense label correcting, for one problem or a batch with a trailing batch axis.
-
-    Arguments:
-        cin: (K, *grid) incoming costs (:func:`_incoming`), shared by the batch.
-        h: () or (*grid, B) / (*grid, 1) heuristic (only used by the convergence test).
-        d0: (*grid, B) initial labels (0 at each start, inf elsewhere).
-        goal_flat: (B,) int32 flat index of each goal in the grid.
-        offsets: static moves; inner: static steps per convergence check.
-        batched: static; False: no batch axis anywhere (d0 (*grid), goal_flat (),
-            h () or (*grid)): a trailing unit axis would defeat vectorization on CPU.
-        boxes: static; relax on growing boxes around the start first (unbatched only).
-        start: (ndim,) int start point for the boxes (default: the argmin of d0).
-
-    Each step is one fused pass ``d[v] = min(d[v], min_k d[v - o_k] + cin_k[v])`` over
-    the inf-padded labels (every cost read once per step, for all B members at once:
-    the batch axis is the fastest varying one). A member stops at the first check where
-    no label that can still improve its goal (``d + h < d[goal]``) or its goal changed;
-    its labels are then frozen, so a member's result does not depend on the batch.
-
-    Returns:
-        (labels (*grid, B), steps run per member (B,) int32, tight predecessors (*grid, B)).
-    """
-    tail = (slice(None),) if batched else ()
-    shape = d0.shape[: d0.ndim - len(tail)]
-    N = math.prod(shape)
-    ndim = len(shape)
-    pad = tuple(max(abs(o[a]) for o in offsets) for a in range(ndim))
-    spec = [(p, p) for p in pad] + [(0, 0)] * len(tail)
-    dp0 = jnp.pad(d0, spec, constant_values=jnp.inf)
-    hp = h if h.ndim == 0 else jnp.pad(h, spec)
-    interior = tuple(slice(p, p + n) for p, n in zip(pad, shape, strict=True))
-    wins = _windows(offsets, pad, shape)
-    cb = cin[..., None] if batched else cin
-    pshape = dp0.shape[:ndim]
-    goal_p = jnp.stack(jnp.unravel_index(goal_flat, shape), -1) + jnp.asarray(pad, jnp.int32)
-    goal_pf = jnp.ravel_multi_index(tuple(jnp.moveaxis(goal_p, -1, 0)), pshape, mode="clip")
-    if batched:
-        members = jnp.arange(d0.shape[-1])
-
-        def goal_labels(dp):
-            return dp.reshape(-1, dp.shape[-1])[goal_pf, members]
-    else:
-
-        def goal_labels(dp):
-            return dp.reshape(-1)[goal_pf]
-
-    def step(carry, box=None):
-        """One Jacobi step, on the whole grid or (box = (extent, origin)) on a box."""
-        dp, spare, run = carry
-        if box is None:
-            old = dp[interior]
-            best = old
-            for k, w in enumerate(wins):
-                best = jnp.minimum(best, dp[w] + cb[k])
-            at = pad + (0,) * len(tail)
-        else:
-            ext, org = box
-            org = org.astype(jnp.int32)
-            at = tuple(org[a] + jnp.int32(pad[a]) for a in range(ndim))
-            old = lax.dynamic_slice(dp, at, ext)
-            cw = lax.dynamic_slice(
-                cb, (jnp.int32(0), *(org[a] for a in range(ndim))), (len(offsets), *ext)
-            )
-            best = old
-            for k, o in enumerate(offsets):
-                src = tuple(a - oi for a, oi in zip(at, o, strict=True))
-                best = jnp.minimum(best, lax.dynamic_slice(dp, src, ext) + cw[k])
-        if batched:  # converged members are frozen
-            best = jnp.where(run, best, old)
-        # ping-pong: write into the spare buffer (its inf padding stays), in place; an
-        # in-place update of dp itself would make XLA copy every shifted window first
-        return lax.dynamic_update_slice(spare, best, at), dp, run
-
-    def make_body(box_of_state):
-        def body(state):
-            dp, run, r, it = state
-            box = box_of_state(it)
-            # steps in pairs, so that the two buffers return to their places (no copies)
-            carry = lax.fori_loop(
-                0, inner // 2, lambda i, c: step(step(c, box), box), (dp, dp, run)
-            )
-            dp_new = step(carry, box)[0] if inner % 2 else carry[0]
-            ub_old, ub = goal_labels(dp), goal_labels(dp_new)
-            # a label change matters if the node can still improve the goal, or is the goal
-            matters = dp_new + hp < ub
-            changed = jnp.any((dp_new < dp) & matters, axis=tuple(range(ndim))) | (ub < ub_old)
-            r = r + run.astype(jnp.int32)
-            return dp_new, run & changed & ((it + 1) * inner < N + 1), r, it + 1
-
-        return body
-
-    def cond(state):
-        return jnp.any(state[1]) & (state[3] * inner < N + 1)
-
-    run0 = jnp.ones(goal_flat.shape, bool)
-    state = (dp0, run0, jnp.zeros(goal_flat.shape, jnp.int32), jnp.int32(0))
-    if boxes and not batched:
-        # Growing boxes: after S steps only nodes within S moves of the start can have
-        # finite labels, so while that region fits a box of static extent E, the steps
-        # run on the box only (a dynamic origin; the rest of the grid is inf and stays).
-        dims = jnp.asarray(shape, jnp.int32)
-        if start is None:
-            start = jnp.stack(jnp.unravel_index(jnp.argmin(d0.reshape(-1)), shape))
-        s_idx = jnp.asarray(start).astype(jnp.int32)
-        reach = jnp.asarray(pad, jnp.int32)
-        for ext in _box_extents(shape, pad):
-            E = jnp.asarray(ext, jnp.int32)
-
-            def lo_hi(it):
-                S = (it + 1) * inner  # steps done at the end of this round
-                return jnp.maximum(s_idx - S * reach, 0), jnp.minimum(s_idx + S * reach, dims - 1)
-
-            def fits(state, lo_hi=lo_hi, E=E):
-                lo, hi = lo_hi(state[3])
-                return cond(state) & jnp.all(hi - lo + 1 <= E)
-
-            def box_of(it, lo_hi=lo_hi, E=E, ext=ext):
-                return ext, jnp.clip(lo_hi(it)[0], 0, dims - E)
-
-            state = lax.while_loop(fits, make_body(box_of), state)
-    dp, _, rounds, _ = lax.while_loop(cond, make_body(lambda it: None), state)
-    pred = _tight_pred(dp, cb, wins, pad)
-    return dp[interior], rounds * inner, pred
-
-
-def _box_extents(shape, pad, fracs=(0.3, 0.55, 0.8)):
-    """Static extents of the growing boxes of :func:`_relax` (each < 70 % of the grid)."""
-    out = []
-    for f in fracs:
-        ext = tuple(
-            min(n, max(2 * p + 1, math.ceil(f * n))) for n, p in zip(shape, pad, strict=True)
-        )
-        if math.prod(ext) <= 0.7 * math.prod(shape) and ext not in out and max(shape) >= 8:
-            out.append(ext)
-    return out
-
-
-def _tight_pred(dp, cb, wins, pad):
-    """pred[v] = argmin_k d[v - o_k] + cin_k[v] (first k on ties), int8/int32.
-
-    ``dp`` are the inf-padded labels (*padded grid[, B]), ``cb`` the incoming costs
-    (K, *grid[, 1]); unreachable nodes get -1.
-    """
-    ndim = len(pad)
-    shape = tuple(n - 2 * p for n, p in zip(dp.shape[:ndim], pad, strict=True)) + dp.shape[ndim:]
-    best = jnp.full(shape, jnp.inf, dp.dtype)
-    arg = jnp.full(shape, -1, jnp.int8 if len(wins) < 127 else jnp.int32)
-    for k, w in enumerate(wins):
-        cand = dp[w] + cb[k]
-        better = cand < best
-        best = jnp.where(better, cand, best)
-        arg = jnp.where(better, jnp.asarray(k, arg.dtype), arg)
-    return arg
-
-
-def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None):
+def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None, engine=None):
     """Relax until no label that can still improve the goal changes (<= N + 1 rounds).
 
     One problem: edge_cost (K, *grid), h () or (*grid), d0 (*grid), goal (ndim,).
+    ``engine``: static ``("blocks", block, chunk, unroll)`` (:func:`ojax._blocks.relax_blocks`)
+    or None (dense steps, :func:`ojax._dense._relax`, with growing boxes if ``boxes``).
     Under ``vmap`` over start/goal pairs with shared costs the members run as one
-    trailing batch axis of :func:`_relax` (each cost read once per step for all of
-    them); other batchings use the ordinary ``vmap`` of the one-problem solve.
+    trailing batch axis of the dense :func:`_relax` (each cost read once per step for
+    all of them); other batchings use the ordinary ``vmap`` of the one-problem solve.
 
     Returns the labels (upper bounds everywhere, exact at the goal), the steps run and
     the tight predecessors.
@@ -315,6 +138,13 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None)
     goal_flat = jnp.ravel_multi_index(tuple(goal), shape, mode="clip").astype(jnp.int32)
 
     def one(c, h, d0, gf, s):
+        if engine is not None and engine[0] == "blocks":
+            _, block, chunk, unroll = engine
+            g = jnp.stack(jnp.unravel_index(gf, shape)).astype(jnp.int32)
+            cp = pad_grid(c, shape, offsets, block, jnp.inf)
+            hp = h if h.ndim == 0 else pad_grid(h, shape, offsets, block, 0)
+            valid = d0[tuple(s)] == 0
+            return relax_blocks(cp, hp, s, g, shape, offsets, block, chunk, valid, unroll)
         return _relax(_incoming(c, offsets), h, d0, gf, offsets, inner, False, boxes, s)
 
     @jax.custom_batching.custom_vmap
@@ -326,6 +156,20 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None)
         c_b, h_b, d_b, g_b, _ = in_batched
         if c_b:  # different costs per member: nothing to share
             axes = tuple(0 if b else None for b in in_batched)
+            if engine is not None and engine[0] == "blocks" and jax.default_backend() == "cpu":
+                # a vmapped block-sparse search gathers for all members at once and runs
+                # to the slowest one (0.27x the one-at-a-time rate on the 2-core CPU): one
+                # member after the other instead, same results
+                args = (c, h, d0, gf, s)
+                xs = tuple(a for a, b in zip(args, in_batched, strict=True) if b)
+
+                def member(x):
+                    it = iter(x)
+                    return one(
+                        *(next(it) if b else a for a, b in zip(args, in_batched, strict=True))
+                    )
+
+                return lax.map(member, xs), (True, True, True)
             return jax.vmap(one, in_axes=axes)(c, h, d0, gf, s), (True, True, True)
         B = axis_size
         dT = jnp.moveaxis(d0 if d_b else jnp.broadcast_to(d0, (B,) + d0.shape), 0, -1)
@@ -340,79 +184,16 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None)
     if start is None:  # the argmin of d0 (one start); unused without boxes
         start = (
             jnp.stack(jnp.unravel_index(jnp.argmin(d0.reshape(-1)), shape))
-            if boxes
+            if boxes or engine is not None
             else jnp.zeros(len(shape), jnp.int32)
         )
     return solve(edge_cost, h, d0, goal_flat, jnp.asarray(start).astype(jnp.int32))
 
 
-def _backtrack(pred, off, start, goal, found, max_len, unroll: int = 8):
-    """Follow ``pred`` from the goal: (hops, buffer goal-first, reached start).
-
-    ``unroll`` hops per loop iteration (a finished walk stays put), so an accelerator
-    syncs with the host once per ``unroll`` hops, not once per hop.
-    """
-    N = pred.size
-    dims = jnp.asarray(pred.shape, jnp.int32)
-    # one spare row at the end takes the writes past max_len (no copy of the buffer)
-    buf0 = jnp.broadcast_to(goal, (max_len + 1, goal.shape[0])).astype(jnp.int32)
-
-    def walking(node, steps):
-        return found & jnp.any(node != start) & (steps < N)
-
-    def cond(s):
-        return walking(s[0], s[1])
-
-    def body(s):
-        node, steps, buf = s
-        for _ in range(unroll):
-            go = walking(node, steps)
-            k = pred[tuple(node)].astype(jnp.int32)
-            nxt = jnp.clip(node - off[jnp.maximum(k, 0)], 0, dims - 1)
-            node = jnp.where(go, nxt, node)
-            row = jnp.where(go & (steps + 1 < max_len), steps + 1, max_len)
-            buf = lax.dynamic_update_index_in_dim(buf, node, row, 0)
-            steps = steps + go.astype(jnp.int32)
-        return node, steps, buf
-
-    node, hops, buf = lax.while_loop(cond, body, (goal, jnp.int32(0), buf0))
-    return hops, buf[:max_len], jnp.all(node == start)
-
-
-def _backtrack_doubling(pred, off, start, goal, found, max_len):
-    """:func:`_backtrack` without a sequential loop (pointer doubling), for accelerators.
-
-    P[u] = predecessor of u (the start and nodes without one point to themselves, so the
-    start absorbs). Squaring P log2(N) times gives P^(2^j); the i-th node from the goal is
-    P^i(goal), assembled from the binary digits of i for all i < max_len at once.
-    """
-    shape = pred.shape
-    N = pred.size
-    ndim = len(shape)
-    dims = jnp.asarray(shape, jnp.int32)
-    coords = jnp.stack(jnp.unravel_index(jnp.arange(N, dtype=jnp.int32), shape), -1)
-    k = pred.reshape(-1).astype(jnp.int32)
-    prev = jnp.clip(coords - off[jnp.maximum(k, 0)], 0, dims - 1)
-    P = jnp.ravel_multi_index(tuple(prev.T), shape, mode="clip").astype(jnp.int32)
-    start_f = jnp.ravel_multi_index(tuple(start), shape, mode="clip").astype(jnp.int32)
-    goal_f = jnp.ravel_multi_index(tuple(goal), shape, mode="clip").astype(jnp.int32)
-    P = jnp.where(k < 0, jnp.arange(N, dtype=jnp.int32), P).at[start_f].set(start_f)
-    i = jnp.arange(max_len, dtype=jnp.int32)
-    node = jnp.full(max_len, goal_f, jnp.int32)
-    levels = max(int(np.ceil(np.log2(max(N, max_len, 2)))), 1)
-    for j in range(levels + 1):  # 2^levels >= N: enough to reach the start if it can be
-        if (1 << j) < max_len:
-            node = jnp.where((i >> j) & 1 == 1, P[node], node)
-        P = P[P]
-    reached = P[goal_f] == start_f
-    at_start = node == start_f
-    hops = jnp.where(at_start[-1], jnp.sum(~at_start), max_len).astype(jnp.int32)
-    buf = jnp.stack(jnp.unravel_index(node, shape), -1).astype(jnp.int32).reshape(max_len, ndim)
-    return hops, buf, reached & found
-
-
-@functools.partial(jax.jit, static_argnames=("offsets", "max_len", "inner", "extract"))
-def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner, extract):
+@functools.partial(jax.jit, static_argnames=("offsets", "max_len", "inner", "extract", "engine"))
+def _shortest_path_jit(
+    edge_cost, start, goal, h, *, offsets, max_len, inner, extract, engine=("dense",)
+):
     shape = edge_cost.shape[1:]
     ndim = len(shape)
     N = math.prod(shape)
@@ -431,7 +212,9 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner, ex
     d0 = jnp.full(N, jnp.inf, dtype).at[start_flat].set(jnp.where(inside, 0.0, jnp.inf))
     d0 = d0.reshape(shape)
 
-    d, rounds, pred = _fixed_point(edge_cost, h, d0, goal, offsets, inner, start=start)
+    d, rounds, pred = _fixed_point(
+        edge_cost, h, d0, goal, offsets, inner, start=start, engine=engine
+    )
     cost = d.reshape(-1)[goal_flat]
     found = jnp.isfinite(cost) & inside
     off = jnp.asarray(np.asarray(offsets, np.int32).reshape(len(offsets), ndim))
@@ -478,9 +261,17 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, inner, ex
 
 @functools.partial(jax.custom_vjp, nondiff_argnums=(4,))
 def _shortest_path_vjp(edge_cost, start, goal, h, static):
-    offsets, max_len, inner, extract = static
+    offsets, max_len, inner, extract, engine = static
     return _shortest_path_jit(
-        edge_cost, start, goal, h, offsets=offsets, max_len=max_len, inner=inner, extract=extract
+        edge_cost,
+        start,
+        goal,
+        h,
+        offsets=offsets,
+        max_len=max_len,
+        inner=inner,
+        extract=extract,
+        engine=engine,
     )
 
 
@@ -548,6 +339,9 @@ def shortest_path(
     max_len: int | None = None,
     inner: int = 8,
     extract: str = "auto",
+    engine: str = "auto",
+    block: int = 8,
+    chunk: int | None = None,
 ) -> ShortestPath:
     """Exact shortest path between two grid points (Dijkstra optimum, A*-style pruning).
 
@@ -565,8 +359,16 @@ def shortest_path(
         max_len: rows of ``path`` (static). Default ``prod(grid_shape)``, the most
             nodes a shortest path (a simple path) can have, so never truncated; pass a
             smaller bound to save memory in large batches (``truncated`` flags overflow).
-        inner: relaxation steps per convergence check (static, default 8); the search
+        inner: dense steps per convergence check (static, default 8); a dense search
             overshoots the converged state by fewer than ``inner`` steps.
+        engine: relaxation of one problem (static): ``"blocks"`` (block-sparse: only
+            the blocks an edge from a changed label enters are relaxed, see
+            :mod:`ojax._blocks`), ``"dense"`` (every cell of a growing box per step) or
+            ``"auto"`` (blocks). Batches of start/goal pairs sharing the costs always
+            run the dense steps with the pairs as a trailing axis (costs read once).
+        block: cells per axis of a block (static, ``engine="blocks"``; default 8).
+        chunk: blocks relaxed per gather (static; default on CPU an eighth of the
+            blocks, clipped to [8, 64]; 512 elsewhere).
         extract: path read-back (static): ``"loop"`` (a sequential walk, 8 hops per
             loop iteration; best on CPU), ``"doubling"`` (pointer doubling, log2(N)
             vectorized gathers, no per-hop loop) or ``"auto"`` (loop on CPU, doubling
@@ -615,6 +417,18 @@ def shortest_path(
         raise ValueError(f"extract must be 'auto', 'loop' or 'doubling', got {extract!r}")
     if int(inner) < 1:
         raise ValueError(f"inner must be >= 1, got {inner}")
+    if engine == "auto":
+        engine = "blocks"
+    if engine not in ("blocks", "dense"):
+        raise ValueError(f"engine must be 'auto', 'blocks' or 'dense', got {engine!r}")
+    if int(block) < 1:
+        raise ValueError(f"block must be >= 1, got {block}")
+    if chunk is None:  # CPU: an eighth of the blocks, 8 to 64 (measured, BENCHMARKS.md)
+        nblk = math.prod(-(-n // int(block)) for n in shape)
+        chunk = max(8, min(64, nblk // 8)) if jax.default_backend() == "cpu" else 512
+    if int(chunk) < 1:
+        raise ValueError(f"chunk must be >= 1, got {chunk}")
+    eng = ("blocks", int(block), int(chunk), 1) if engine == "blocks" else ("dense",)
     N = math.prod(shape)
     max_len = N if max_len is None else int(max_len)
     if max_len < 1:
@@ -644,11 +458,13 @@ def shortest_path(
         cost_in = jnp.full((1,) + cost_in.shape[1:], jnp.inf, cost_in.dtype)
         offs_in = np.zeros((1, offs_in.shape[1]), np.int64)
         offs_in[0, 0] = 1
-    static = (tuple(tuple(int(v) for v in o) for o in offs_in), max_len, int(inner), extract)
+    offs_t = tuple(tuple(int(v) for v in o) for o in offs_in)
+    static = (offs_t, max_len, int(inner), extract, eng)
     res = _shortest_path_vjp(cost_in, jnp.asarray(start), jnp.asarray(goal), h, static)
-    if bad_cost is not None and bool(bad_cost):
+    # (under an outer jit even a closed-over constant's check is traced: skip it then)
+    if _concrete(bad_cost) is not None and bool(bad_cost):
         raise ValueError("edge_cost must be >= 0 or inf (valid range [0, inf]); got negative/NaN")
-    if bad_h is not None and bool(bad_h):
+    if _concrete(bad_h) is not None and bool(bad_h):
         raise ValueError("heuristic must not be NaN (valid range [-inf, inf])")
     if ndim == 1:
         res = res._replace(path=res.path[:, :1])

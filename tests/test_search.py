@@ -300,12 +300,16 @@ def test_growing_boxes_on_larger_grids(seed):
     starts[0] = 0  # a corner start: the boxes grow from one side
     goals = np.stack([rng.integers(0, n, 3) for n in shape], -1)
 
-    def solve(s, g):
-        return ojax.shortest_path(cost, offsets, s, g, max_len=64)
+    def solve(s, g, engine="auto"):
+        return ojax.shortest_path(cost, offsets, s, g, max_len=64, engine=engine)
 
     batch = jax.vmap(solve)(starts, goals)
     for i in range(3):
-        r = solve(starts[i], goals[i])
+        r = solve(starts[i], goals[i], "dense")
+        rb = solve(starts[i], goals[i], "blocks")
+        # block-sparse steps: same optimum and path (continuous costs: no ties)
+        assert float(rb.cost) == float(r.cost)
+        np.testing.assert_array_equal(np.asarray(rb.path), np.asarray(r.path))
         ref = scipy_cost(cost, offsets, starts[i], goals[i])
         assert bool(r.found) == np.isfinite(ref)
         if np.isfinite(ref):

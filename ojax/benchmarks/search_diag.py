@@ -2,10 +2,10 @@
 
     python -m ojax.benchmarks.search_diag 100 OUT.json   # on the GPU
 
-Times (median ms, first call s) of: the relaxation with growing boxes and on the full
-grid, 64 full-grid steps with one convergence check (the per-step cost), the jitted
-search with each path read-back and max_len, 64 vmapped pairs with each read-back, the
-public call (with and without the octile heuristic) and the input check.
+Times (median ms, first call s) of: the jitted search with each engine (dense steps on
+growing boxes; block-sparse with several chunk sizes) and path read-back, 64 vmapped
+start/goal pairs, 64 vmapped cost arrays per engine against one of them, the public call
+(with and without the octile heuristic) and the input check.
 """
 
 import json
@@ -42,39 +42,43 @@ def main(argv) -> dict:
     offs, cost = bs.random_grid(n)
     c = jnp.asarray(cost)
     s, g = jnp.zeros(3, jnp.int32), jnp.full(3, n - 1, jnp.int32)
-    st = tuple(tuple(int(v) for v in o) for o in offs)
     h0 = jnp.zeros((), jnp.float32)
-    d0 = jnp.full((n, n, n), jnp.inf, jnp.float32).at[0, 0, 0].set(0)
-    cin = jax.block_until_ready(jax.jit(lambda c: search._incoming(c, st))(c))
-    fp = jax.jit(lambda cin, d0, g: search._relax(cin, h0, d0, g, st, 8, False))
-    gf = jnp.int32(n**3 - 1)
-    out["relax_boxes_ms"] = T(lambda: fp(cin, d0, gf))
-    out["relax_boxes_steps"] = int(fp(cin, d0, gf)[1])
-    # full-grid step cost: the batched relaxation (no boxes) with B = 1, 64 steps, 1 check
-    fp64 = jax.jit(lambda cin, d0, g: search._relax(cin, h0, d0[..., None], g[None], st, 64, True))
-    out["relax_full_64steps_1check_ms"] = T(lambda: fp64(cin, d0, jnp.int32(0)))
-    fpf = jax.jit(lambda cin, d0, g: search._relax(cin, h0, d0[..., None], g[None], st, 8, True))
-    out["relax_full_ms"] = T(lambda: fpf(cin, d0, gf))
-    for ext in ("doubling", "loop"):
-        for L in (4 * n, n**3):
+    st = tuple(tuple(int(v) for v in o) for o in offs)
+    nb = (-(-n // 8)) ** 3
+    L = 4 * n
+    engines = [("dense", ("dense",))]
+    engines += [(f"blocks8_c{C}", ("blocks", 8, C, 1)) for C in (64, 256, 1024, nb)]
+    engines += [(f"blocks8_call_u{u}", ("blocks", 8, nb, u)) for u in (4, 8)]
+    engines += [(f"blocks{b}_call_u4", ("blocks", b, (-(-n // b)) ** 3, 4)) for b in (4, 16)]
+    for name, eng in engines:
+        for ext in ("doubling", "loop"):
             f = jax.jit(
-                lambda c, s, g, L=L, ext=ext: search._shortest_path_jit(
-                    c, s, g, h0, offsets=st, max_len=L, inner=8, extract=ext
+                lambda c, s, g, eng=eng, ext=ext: search._shortest_path_jit(
+                    c, s, g, h0, offsets=st, max_len=L, inner=8, extract=ext, engine=eng
                 )
             )
-            out[f"jit_{ext}_L{L}_ms"] = T(lambda f=f: f(c, s, g), r=5)
+            out[f"single_{name}_{ext}_ms"] = T(lambda f=f: f(c, s, g), r=5)
+        out[f"single_{name}_steps"] = int(f(c, s, g).rounds)
+        print(name, out[f"single_{name}_doubling_ms"], flush=True)
     rng = np.random.default_rng(4)
     S = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
     G = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
-    for ext in ("doubling", "loop"):
+    pairs = jax.jit(jax.vmap(lambda s, g: ojax.shortest_path(c, offs, s, g, max_len=L)))
+    out["pairs64_ms"] = T(lambda: pairs(S, G), r=3)
+    print("pairs", out["pairs64_ms"], flush=True)
+    lengths = jnp.asarray(np.linalg.norm(offs, axis=1), jnp.float32).reshape(1, -1, 1, 1, 1)
+    u = jax.random.uniform(jax.random.key(3), (64, len(offs), n, n, n), jnp.float32, 1, 2)
+    cs = jax.block_until_ready(lengths * u)
+    del u
+    for name, kw in (("blocks_c512", {"chunk": 512}), ("blocks_call", {"chunk": nb}),
+                     ("dense", {"engine": "dense"})):  # fmt: skip
         f = jax.jit(
-            jax.vmap(
-                lambda s, g, ext=ext: search._shortest_path_jit(
-                    c, s, g, h0, offsets=st, max_len=4 * n, inner=8, extract=ext
-                )
-            )
+            jax.vmap(lambda cc, kw=kw: ojax.shortest_path(cc, offs, S[0], G[0], max_len=L, **kw))
         )
-        out[f"pairs64_{ext}_ms"] = T(lambda f=f: f(S, G), r=3)
+        one = jax.jit(lambda cc, kw=kw: ojax.shortest_path(cc, offs, S[0], G[0], max_len=L, **kw))
+        out[f"costs64_{name}_ms"] = T(lambda f=f: f(cs), r=3)
+        out[f"costs_one_{name}_ms"] = T(lambda one=one: one(cs[0]), r=3)
+        print("costs", name, out[f"costs64_{name}_ms"], out[f"costs_one_{name}_ms"], flush=True)
     out["api_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g))
     out["api_L4n_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g, max_len=4 * n))
     out["api_octile_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g, bs.octile))

@@ -1,0 +1,72 @@
+"""Path read-back from tight predecessors: a bounded walk or pointer doubling."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+
+def _backtrack(pred, off, start, goal, found, max_len, unroll: int = 8):
+    """Follow ``pred`` from the goal: (hops, buffer goal-first, reached start).
+
+    ``unroll`` hops per loop iteration (a finished walk stays put), so an accelerator
+    syncs with the host once per ``unroll`` hops, not once per hop.
+    """
+    N = pred.size
+    dims = jnp.asarray(pred.shape, jnp.int32)
+    # one spare row at the end takes the writes past max_len (no copy of the buffer)
+    buf0 = jnp.broadcast_to(goal, (max_len + 1, goal.shape[0])).astype(jnp.int32)
+
+    def walking(node, steps):
+        return found & jnp.any(node != start) & (steps < N)
+
+    def cond(s):
+        return walking(s[0], s[1])
+
+    def body(s):
+        node, steps, buf = s
+        for _ in range(unroll):
+            go = walking(node, steps)
+            k = pred[tuple(node)].astype(jnp.int32)
+            nxt = jnp.clip(node - off[jnp.maximum(k, 0)], 0, dims - 1)
+            node = jnp.where(go, nxt, node)
+            row = jnp.where(go & (steps + 1 < max_len), steps + 1, max_len)
+            buf = lax.dynamic_update_index_in_dim(buf, node, row, 0)
+            steps = steps + go.astype(jnp.int32)
+        return node, steps, buf
+
+    node, hops, buf = lax.while_loop(cond, body, (goal, jnp.int32(0), buf0))
+    return hops, buf[:max_len], jnp.all(node == start)
+
+
+def _backtrack_doubling(pred, off, start, goal, found, max_len):
+    """:func:`_backtrack` without a sequential loop (pointer doubling), for accelerators.
+
+    P[u] = predecessor of u (the start and nodes without one point to themselves, so the
+    start absorbs). Squaring P log2(N) times gives P^(2^j); the i-th node from the goal is
+    P^i(goal), assembled from the binary digits of i for all i < max_len at once.
+    """
+    shape = pred.shape
+    N = pred.size
+    ndim = len(shape)
+    dims = jnp.asarray(shape, jnp.int32)
+    coords = jnp.stack(jnp.unravel_index(jnp.arange(N, dtype=jnp.int32), shape), -1)
+    k = pred.reshape(-1).astype(jnp.int32)
+    prev = jnp.clip(coords - off[jnp.maximum(k, 0)], 0, dims - 1)
+    P = jnp.ravel_multi_index(tuple(prev.T), shape, mode="clip").astype(jnp.int32)
+    start_f = jnp.ravel_multi_index(tuple(start), shape, mode="clip").astype(jnp.int32)
+    goal_f = jnp.ravel_multi_index(tuple(goal), shape, mode="clip").astype(jnp.int32)
+    P = jnp.where(k < 0, jnp.arange(N, dtype=jnp.int32), P).at[start_f].set(start_f)
+    i = jnp.arange(max_len, dtype=jnp.int32)
+    node = jnp.full(max_len, goal_f, jnp.int32)
+    levels = max(int(np.ceil(np.log2(max(N, max_len, 2)))), 1)
+    for j in range(levels + 1):  # 2^levels >= N: enough to reach the start if it can be
+        if (1 << j) < max_len:
+            node = jnp.where((i >> j) & 1 == 1, P[node], node)
+        P = P[P]
+    reached = P[goal_f] == start_f
+    at_start = node == start_f
+    hops = jnp.where(at_start[-1], jnp.sum(~at_start), max_len).astype(jnp.int32)
+    buf = jnp.stack(jnp.unravel_index(node, shape), -1).astype(jnp.int32).reshape(max_len, ndim)
+    return hops, buf, reached & found
