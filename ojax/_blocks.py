@@ -4,7 +4,8 @@ The grid is cut into blocks of ``block`` cells per axis (the last block of an ax
 padded with cells that have no edges). The labels live in one inf-padded array; the
 incoming costs ``cin[k][v] = cost_k[v - o_k]`` are stored block by block, (NB, K,
 *block), so that a block's costs are one contiguous read. A step relaxes only the
-*active* blocks, ``chunk`` blocks at a time (gather the blocks' labels with a halo of
+*active* blocks, ``chunk`` blocks at a time and the rest of the list ``chunk // 8`` at a
+time (gather the blocks' labels with a halo of
 ``pad`` cells, one fused min over the K moves, scatter the new labels back):
 
     d[v] <- min(d[v], min_k d[v - o_k] + cin_k[v])        for v in an active block.
@@ -29,7 +30,7 @@ sequence and each reads the labels the previous ones wrote (a Gauss-Seidel order
 labels stay path costs (upper bounds), and a change's activity is always for the next
 step, so the argument holds.
 
-Everything is bounded: a step runs at most ceil(NB / chunk) chunks and the search at
+Everything is bounded: a step runs at most NB / chunk + 8 chunks and the search at
 most N + 1 steps (after r steps every node whose shortest path has <= r hops is exact).
 """
 
@@ -188,6 +189,7 @@ def relax_blocks(
     chunk: int,
     valid_start: Array,
     unroll: int = 1,
+    local: int = 1,
 ):
     """Block-sparse label correcting for one problem (see the module docstring).
 
@@ -200,6 +202,9 @@ def relax_blocks(
         valid_start: () bool; False leaves every label inf.
         unroll: static steps per loop iteration (a step with no active block does
             nothing and is not counted).
+        local: static Jacobi steps per gathered block and step, with the halo as
+            gathered (fewer steps, more work per step; a block that changed stays
+            active, so the result is the same).
 
     Returns:
         (labels (*shape), steps run () int32, tight predecessors (*shape) int8/int32
@@ -233,15 +238,17 @@ def relax_blocks(
 
     interior = (slice(None),) + tuple(slice(p, p + b) for p, b in zip(pad, bs, strict=True))
 
-    def relax_chunk(i, carry, ids, ub):
+    def relax_chunk(at, carry, ids, ub, C):
         D, nxt = carry
-        cid = lax.dynamic_slice_in_dim(ids, i * C, C)
+        cid = lax.dynamic_slice_in_dim(ids, at, C)
         starts = origins[cid]
         tiles = _tiles(D, starts, tshape)
         # one gather per move (each fuses into the relaxation; one (K, C, ...) gather
         # would be materialized first, doubling the traffic of the costs)
         cost = [_tiles(cost_p[k], starts + shift[k], bs) for k in range(K)]
         old, new = _block_min(tiles, cost, offsets, pad, bs)
+        for _ in range(local - 1):  # more Jacobi steps inside the gathered blocks
+            _, new = _block_min(tiles.at[interior].set(new), cost, offsets, pad, bs)
         hb = h_p if h_p.ndim == 0 else _tiles(h_p, starts + pad_a, bs)
         ch = (new < old) & (new + hb < ub)
         D = _put(D, starts + pad_a, new)
@@ -250,18 +257,28 @@ def relax_blocks(
         nxt = nxt.at[tgt.reshape(-1)].set(True)
         return D, nxt
 
+    # the remainder of a step's list (< C blocks) runs in chunks of Cs (less padding)
+    Cs = max(1, C // 8)
+    L = n_chunks * C + Cs
+
     def step(D, active, steps):
         A = jnp.sum(active, dtype=jnp.int32)
-        ids = jnp.nonzero(active, size=n_chunks * C, fill_value=0)[0].astype(jnp.int32)
+        ids = jnp.nonzero(active, size=L, fill_value=0)[0].astype(jnp.int32)
         # pad the list with its last member (same block, same values: harmless)
-        ids = jnp.where(jnp.arange(n_chunks * C) < A, ids, ids[jnp.maximum(A - 1, 0)])
+        ids = jnp.where(jnp.arange(L) < A, ids, ids[jnp.maximum(A - 1, 0)])
         ub = D[goal_p]
         carry = (D, jnp.zeros(NB + 1, bool))
         if n_chunks == 1:  # one gather for all active blocks, no loop
-            D, nxt = relax_chunk(0, carry, ids, ub)
+            D, nxt = relax_chunk(0, carry, ids, ub, C)
         else:
+            full = A // C
+            carry = lax.fori_loop(0, full, lambda i, c: relax_chunk(i * C, c, ids, ub, C), carry)
+            base = full * C
             D, nxt = lax.fori_loop(
-                0, (A + C - 1) // C, lambda i, c: relax_chunk(i, c, ids, ub), carry
+                0,
+                (A - base + Cs - 1) // Cs,
+                lambda i, c: relax_chunk(base + i * Cs, c, ids, ub, Cs),
+                carry,
             )
         return D, nxt[:NB] & (A > 0), steps + (A > 0).astype(jnp.int32)
 

@@ -125,7 +125,7 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     """Relax until no label that can still improve the goal changes (<= N + 1 rounds).
 
     One problem: edge_cost (K, *grid), h () or (*grid), d0 (*grid), goal (ndim,).
-    ``engine``: static ``("blocks", block, chunk, unroll)`` (:func:`ojax._blocks.relax_blocks`)
+    ``engine``: static ``("blocks", block, chunk, unroll, local)`` (:func:`ojax._blocks.relax_blocks`)
     or None (dense steps, :func:`ojax._dense._relax`, with growing boxes if ``boxes``).
     Under ``vmap`` over start/goal pairs with shared costs the members run as one
     trailing batch axis of the dense :func:`_relax` (each cost read once per step for
@@ -139,12 +139,12 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
 
     def one(c, h, d0, gf, s):
         if engine is not None and engine[0] == "blocks":
-            _, block, chunk, unroll = engine
+            _, block, chunk, unroll, local = engine
             g = jnp.stack(jnp.unravel_index(gf, shape)).astype(jnp.int32)
             cp = pad_grid(c, shape, offsets, block, jnp.inf)
             hp = h if h.ndim == 0 else pad_grid(h, shape, offsets, block, 0)
             valid = d0[tuple(s)] == 0
-            return relax_blocks(cp, hp, s, g, shape, offsets, block, chunk, valid, unroll)
+            return relax_blocks(cp, hp, s, g, shape, offsets, block, chunk, valid, unroll, local)
         return _relax(_incoming(c, offsets), h, d0, gf, offsets, inner, False, boxes, s)
 
     @jax.custom_batching.custom_vmap
@@ -367,8 +367,9 @@ def shortest_path(
             ``"auto"`` (blocks). Batches of start/goal pairs sharing the costs always
             run the dense steps with the pairs as a trailing axis (costs read once).
         block: cells per axis of a block (static, ``engine="blocks"``; default 8).
-        chunk: blocks relaxed per gather (static; default on CPU an eighth of the
-            blocks, clipped to [8, 64]; 512 elsewhere).
+        chunk: blocks relaxed per gather (static; the rest of a step's list, fewer than
+            ``chunk``, runs in gathers of ``chunk // 8``); default on CPU half the
+            blocks, clipped to [16, 256]; 512 elsewhere.
         extract: path read-back (static): ``"loop"`` (a sequential walk, 8 hops per
             loop iteration; best on CPU), ``"doubling"`` (pointer doubling, log2(N)
             vectorized gathers, no per-hop loop) or ``"auto"`` (loop on CPU, doubling
@@ -423,12 +424,12 @@ def shortest_path(
         raise ValueError(f"engine must be 'auto', 'blocks' or 'dense', got {engine!r}")
     if int(block) < 1:
         raise ValueError(f"block must be >= 1, got {block}")
-    if chunk is None:  # CPU: an eighth of the blocks, 8 to 64 (measured, BENCHMARKS.md)
+    if chunk is None:  # CPU: half the blocks, 16 to 256 (measured, MODEL.md "The engine")
         nblk = math.prod(-(-n // int(block)) for n in shape)
-        chunk = max(8, min(64, nblk // 8)) if jax.default_backend() == "cpu" else 512
+        chunk = max(16, min(256, nblk // 2)) if jax.default_backend() == "cpu" else 512
     if int(chunk) < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
-    eng = ("blocks", int(block), int(chunk), 1) if engine == "blocks" else ("dense",)
+    eng = ("blocks", int(block), int(chunk), 1, 1) if engine == "blocks" else ("dense",)
     N = math.prod(shape)
     max_len = N if max_len is None else int(max_len)
     if max_len < 1:

@@ -71,23 +71,45 @@ def csr(cost, offsets):
 
 
 def bench_single(n, repeats, out, astar: bool = True):
+    """One corner-to-corner search against scipy's Dijkstra, the runs interleaved (scipy,
+    ojax, ojax A*, scipy, ...) so that a slow phase of a shared machine hits both; medians
+    of ``2 * repeats + 1`` rounds, the first (compiling) call timed apart."""
     from scipy.sparse.csgraph import dijkstra
 
     offsets, cost = random_grid(n)
     c = jnp.asarray(cost)
     s, g = jnp.zeros(3, jnp.int32), jnp.full(3, n - 1, jnp.int32)
     A = csr(cost, offsets)
-    t_sp, _, d = timed(lambda: dijkstra(A, indices=0), repeats)
+    d = dijkstra(A, indices=0)
     ref = float(d[-1])
-    res = {"grid": f"{n}^3", "connectivity": 26, "scipy_dijkstra_s": t_sp, "optimum": ref}
+    res = {"grid": f"{n}^3", "connectivity": 26, "optimum": ref, "interleaved": True}
+    runs = {"scipy_dijkstra": lambda: dijkstra(A, indices=0)}
     for name, h in (("ojax", None), ("ojax_astar_octile", octile))[: 2 if astar else 1]:
-        t, first, r = timed(lambda h=h: ojax.shortest_path(c, offsets, s, g, h), repeats)
-        res[f"{name}_s"] = t
-        res[f"{name}_compile_s"] = first - t
+        runs[name] = lambda h=h: ojax.shortest_path(c, offsets, s, g, h)
+        t0 = time.perf_counter()
+        r = jax.block_until_ready(runs[name]())
+        res[f"{name}_first_s"] = time.perf_counter() - t0
         res[f"{name}_steps"] = int(r.rounds)
         res[f"{name}_cost"] = float(r.cost)
         res[f"{name}_rel_err"] = abs(float(r.cost) - ref) / ref
+    times = {name: [] for name in runs}
+    for _ in range(2 * repeats + 1):
+        for name, fn in runs.items():
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn())
+            times[name].append(time.perf_counter() - t0)
+    res["scipy_dijkstra_s"] = t_sp = float(np.median(times["scipy_dijkstra"]))
+    for name in runs:
+        if name == "scipy_dijkstra":
+            continue
+        t = float(np.median(times[name]))
+        res[f"{name}_s"] = t
+        res[f"{name}_compile_s"] = res.pop(f"{name}_first_s") - t
         res[f"{name}_vs_scipy"] = t / t_sp  # < 1: faster than scipy
+        # the ratio of each round (same phase of the machine), its median and spread
+        per = np.asarray(times[name]) / np.asarray(times["scipy_dijkstra"])
+        res[f"{name}_vs_scipy_rounds"] = [float(np.min(per)), float(np.median(per)),
+                                          float(np.max(per))]  # fmt: skip
     out["single"] = res
     print(json.dumps(res, indent=1), flush=True)
 
@@ -224,6 +246,13 @@ def measure(gpu: bool = False, quick: bool = False, repeats: int = 5, on_section
     return out
 
 
+def _round_note(r) -> str:
+    """Spread of the per-round time ratios ojax / scipy (interleaved runs)."""
+    if not r:
+        return ""
+    return f"; time ratio per round min/median/max {r[0]:.2f}/{r[1]:.2f}/{r[2]:.2f}"
+
+
 def rows(out: dict) -> list[dict]:
     """Suite rows from a :func:`measure` record (also from a saved JSON of one)."""
     from ojax.benchmarks._util import row
@@ -238,7 +267,8 @@ def rows(out: dict) -> list[dict]:
                 row("search", f"{s['grid']} corner to corner, {label}", "s", s[f"{name}_s"],
                     "scipy Dijkstra (CSR built outside)", s["scipy_dijkstra_s"],
                     higher_is_better=False, compile_s=s[f"{name}_compile_s"],
-                    notes=f"{s[f'{name}_steps']} steps; rel. err {s[f'{name}_rel_err']:.1e}")
+                    notes=f"{s[f'{name}_steps']} steps; rel. err {s[f'{name}_rel_err']:.1e}"
+                    + _round_note(s.get(f"{name}_vs_scipy_rounds")))
             )  # fmt: skip
     x = out.get("networkx", {})
     if "ojax_astar_s" in x:

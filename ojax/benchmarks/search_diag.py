@@ -1,6 +1,6 @@
 """Diagnostic, not a benchmark (uses private functions): where a 100^3 search spends time.
 
-    python -m ojax.benchmarks.search_diag 100 OUT.json   # on the GPU
+    python -m ojax.benchmarks.search_diag 100 OUT.json [single]   # on the GPU
 
 Times (median ms, first call s) of: the jitted search with each engine (dense steps on
 growing boxes; block-sparse with several chunk sizes) and path read-back, 64 vmapped
@@ -47,9 +47,12 @@ def main(argv) -> dict:
     nb = (-(-n // 8)) ** 3
     L = 4 * n
     engines = [("dense", ("dense",))]
-    engines += [(f"blocks8_c{C}", ("blocks", 8, C, 1)) for C in (64, 256, 1024, nb)]
-    engines += [(f"blocks8_call_u{u}", ("blocks", 8, nb, u)) for u in (4, 8)]
-    engines += [(f"blocks{b}_call_u4", ("blocks", b, (-(-n // b)) ** 3, 4)) for b in (4, 16)]
+    engines += [(f"blocks8_c{C}", ("blocks", 8, C, 1, 1)) for C in (64, 512, nb)]
+    engines += [(f"blocks8_call_u{u}_l{m}", ("blocks", 8, nb, u, m)) for u, m in
+                ((4, 1), (8, 1), (4, 2), (4, 4), (2, 8))]  # fmt: skip
+    engines += [
+        (f"blocks16_call_u4_l{m}", ("blocks", 16, (-(-n // 16)) ** 3, 4, m)) for m in (1, 4)
+    ]
     for name, eng in engines:
         for ext in ("doubling", "loop"):
             f = jax.jit(
@@ -58,8 +61,14 @@ def main(argv) -> dict:
                 )
             )
             out[f"single_{name}_{ext}_ms"] = T(lambda f=f: f(c, s, g), r=5)
-        out[f"single_{name}_steps"] = int(f(c, s, g).rounds)
+        r = f(c, s, g)
+        out[f"single_{name}_steps"] = int(r.rounds)
+        out[f"single_{name}_cost"] = float(r.cost)
         print(name, out[f"single_{name}_doubling_ms"], flush=True)
+    if len(argv) > 2 and argv[2] == "single":  # the single searches only
+        print(json.dumps(out, indent=1))
+        save_json_atomic(argv[1], out)
+        return out
     rng = np.random.default_rng(4)
     S = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
     G = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
