@@ -55,9 +55,7 @@ def test_neighbour_table_and_side_summary_brute_force():
             # some changed cell lies in the layer facing delta along every axis with delta != 0
             want = any(
                 all(
-                    (dl == 0)
-                    or (dl < 0 and u[a] < pad[a])
-                    or (dl > 0 and u[a] >= bs[a] - pad[a])
+                    (dl == 0) or (dl < 0 and u[a] < pad[a]) or (dl > 0 and u[a] >= bs[a] - pad[a])
                     for a, dl in enumerate(delta)
                 )
                 for u in zip(*np.nonzero(ch[c]), strict=True)
@@ -95,9 +93,7 @@ def test_many_blocks_match_scipy(problem, use_heuristic):
     conn = len(offsets)
     h = octile if (use_heuristic and conn == 3 ** len(start) - 1) else None
     ref = scipy_cost(cost, offsets, start, goal)
-    r = ojax.shortest_path(
-        cost, offsets, start, goal, h, engine="blocks", block=block, chunk=chunk
-    )
+    r = ojax.shortest_path(cost, offsets, start, goal, h, engine="blocks", block=block, chunk=chunk)
     assert bool(r.found) == np.isfinite(ref)
     if np.isfinite(ref):
         np.testing.assert_allclose(float(r.cost), ref, rtol=1e-12)
@@ -112,9 +108,7 @@ def test_many_blocks_match_scipy(problem, use_heuristic):
 def test_long_moves_need_thick_blocks():
     """Knight moves (reach 2): a block is never thinner than the longest move, so an
     edge only reaches the adjacent block; block=1 still gives the optimum."""
-    offsets = np.array(
-        [(a, b) for a in (-2, -1, 1, 2) for b in (-2, -1, 1, 2) if abs(a) != abs(b)]
-    )
+    offsets = np.array([(a, b) for a in (-2, -1, 1, 2) for b in (-2, -1, 1, 2) if abs(a) != abs(b)])
     assert _blocks.block_geometry((9, 10), offsets, 1)[1] == (2, 2)
     cost = np.random.default_rng(3).uniform(0.5, 1.5, (len(offsets), 9, 10))
     start, goal = np.array([0, 0]), np.array([8, 9])

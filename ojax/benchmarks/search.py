@@ -260,7 +260,10 @@ def rows(out: dict) -> list[dict]:
     r = []
     s = out.get("single", {})
     if "ojax_s" in s:
-        for name, label in (("ojax", "block-sparse"), ("ojax_astar_octile", "A*, octile heuristic")):
+        for name, label in (
+            ("ojax", "block-sparse"),
+            ("ojax_astar_octile", "A*, octile heuristic"),
+        ):
             if f"{name}_s" not in s:
                 continue
             r.append(
