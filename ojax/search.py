@@ -127,9 +127,11 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     One problem: edge_cost (K, *grid), h () or (*grid), d0 (*grid), goal (ndim,).
     ``engine``: static ``("blocks", block, chunk, unroll, local)`` (:func:`ojax._blocks.relax_blocks`)
     or None (dense steps, :func:`ojax._dense._relax`, with growing boxes if ``boxes``).
-    Under ``vmap`` over start/goal pairs with shared costs the members run as one
-    trailing batch axis of the dense :func:`_relax` (each cost read once per step for
-    all of them); other batchings use the ordinary ``vmap`` of the one-problem solve.
+    Batches: on the CPU with the block-sparse engine the members run one after the
+    other (``lax.map``). Otherwise, under ``vmap`` over start/goal pairs with shared
+    costs the members run as one trailing batch axis of the dense :func:`_relax` (each
+    cost read once per step for all of them); other batchings use the ordinary ``vmap``
+    of the one-problem solve.
 
     Returns the labels (upper bounds everywhere, exact at the goal), the steps run and
     the tight predecessors.
@@ -154,22 +156,21 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     @solve.def_vmap
     def _rule(axis_size, in_batched, c, h, d0, gf, s):
         c_b, h_b, d_b, g_b, _ = in_batched
+        if engine is not None and engine[0] == "blocks" and jax.default_backend() == "cpu":
+            # On the CPU one block-sparse search already fills the vector units; a vmapped
+            # one gathers for all members and runs to the slowest (0.27x the one-at-a-time
+            # rate on the 2-core CPU for cost batches; the dense trailing-axis batch of
+            # pairs 0.5-1.0x): one member after the other instead, same results.
+            args = (c, h, d0, gf, s)
+            xs = tuple(a for a, b in zip(args, in_batched, strict=True) if b)
+
+            def member(x):
+                it = iter(x)
+                return one(*(next(it) if b else a for a, b in zip(args, in_batched, strict=True)))
+
+            return lax.map(member, xs), (True, True, True)
         if c_b:  # different costs per member: nothing to share
             axes = tuple(0 if b else None for b in in_batched)
-            if engine is not None and engine[0] == "blocks" and jax.default_backend() == "cpu":
-                # a vmapped block-sparse search gathers for all members at once and runs
-                # to the slowest one (0.27x the one-at-a-time rate on the 2-core CPU): one
-                # member after the other instead, same results
-                args = (c, h, d0, gf, s)
-                xs = tuple(a for a, b in zip(args, in_batched, strict=True) if b)
-
-                def member(x):
-                    it = iter(x)
-                    return one(
-                        *(next(it) if b else a for a, b in zip(args, in_batched, strict=True))
-                    )
-
-                return lax.map(member, xs), (True, True, True)
             return jax.vmap(one, in_axes=axes)(c, h, d0, gf, s), (True, True, True)
         B = axis_size
         dT = jnp.moveaxis(d0 if d_b else jnp.broadcast_to(d0, (B,) + d0.shape), 0, -1)

@@ -159,7 +159,10 @@ def test_long_moves_knight_graph():
     assert float(r.cost) == scipy_cost(cost, offsets, [0, 0], [5, 5]) == 4.0
 
 
-def test_vmap_over_pairs_and_costs_equals_loop():
+@pytest.mark.parametrize("engine", ["blocks", "dense"])
+def test_vmap_over_pairs_and_costs_equals_loop(engine):
+    """vmap over pairs (dense: the pairs as a trailing axis; blocks on CPU: lax.map) and
+    over cost arrays equals the loop."""
     rng = np.random.default_rng(1)
     offsets = ojax.grid_offsets(3, 26)
     shape = (4, 4, 3)
@@ -169,7 +172,7 @@ def test_vmap_over_pairs_and_costs_equals_loop():
     goals = np.array([[3, 3, 2], [0, 1, 0], [2, 0, 2]])
 
     def solve(c, s, g):
-        return ojax.shortest_path(c, offsets, s, g, max_len=20)
+        return ojax.shortest_path(c, offsets, s, g, max_len=20, engine=engine)
 
     pairs = jax.vmap(solve, in_axes=(None, 0, 0))(jnp.asarray(costs[0]), starts, goals)
     batch = jax.vmap(solve, in_axes=(0, None, None))(jnp.asarray(costs), starts[0], goals[0])
@@ -303,13 +306,16 @@ def test_growing_boxes_on_larger_grids(seed):
     def solve(s, g, engine="auto"):
         return ojax.shortest_path(cost, offsets, s, g, max_len=64, engine=engine)
 
-    batch = jax.vmap(solve)(starts, goals)
+    batch = jax.vmap(lambda s, g: solve(s, g, "dense"))(starts, goals)
+    batch_b = jax.vmap(solve)(starts, goals)  # block-sparse (in sequence on CPU)
     for i in range(3):
         r = solve(starts[i], goals[i], "dense")
         rb = solve(starts[i], goals[i], "blocks")
         # block-sparse steps: same optimum and path (continuous costs: no ties)
         assert float(rb.cost) == float(r.cost)
         np.testing.assert_array_equal(np.asarray(rb.path), np.asarray(r.path))
+        assert float(batch_b.cost[i]) == float(rb.cost)
+        assert int(batch_b.rounds[i]) == int(rb.rounds)
         ref = scipy_cost(cost, offsets, starts[i], goals[i])
         assert bool(r.found) == np.isfinite(ref)
         if np.isfinite(ref):
