@@ -71,6 +71,11 @@ def test_matches_scipy_dijkstra(problem):
     cost, offsets, start, goal = problem
     ref = scipy_cost(cost, offsets, start, goal)
     r = ojax.shortest_path(cost, offsets, start, goal)
+    assert_optimal(r, ref, cost, offsets, start, goal)
+
+
+def assert_optimal(r, ref, cost, offsets, start, goal):
+    """``r`` has scipy's optimum ``ref`` and a valid path of that cost (or is not found)."""
     assert bool(r.found) == np.isfinite(ref)
     if np.isfinite(ref):
         np.testing.assert_allclose(float(r.cost), ref, rtol=1e-12)

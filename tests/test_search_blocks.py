@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_search import octile, path_cost, scipy_cost
+from test_search import assert_optimal, octile, scipy_cost
 
 import ojax
 from ojax import _blocks
@@ -94,15 +94,7 @@ def test_many_blocks_match_scipy(problem, use_heuristic):
     h = octile if (use_heuristic and conn == 3 ** len(start) - 1) else None
     ref = scipy_cost(cost, offsets, start, goal)
     r = ojax.shortest_path(cost, offsets, start, goal, h, engine="blocks", block=block, chunk=chunk)
-    assert bool(r.found) == np.isfinite(ref)
-    if np.isfinite(ref):
-        np.testing.assert_allclose(float(r.cost), ref, rtol=1e-12)
-        L = int(r.length)
-        path = np.asarray(r.path)
-        assert tuple(path[0]) == tuple(start) and tuple(path[L - 1]) == tuple(goal)
-        np.testing.assert_allclose(path_cost(cost, offsets, path, L), ref, rtol=1e-12)
-    else:
-        assert np.isinf(float(r.cost)) and int(r.length) == 0
+    assert_optimal(r, ref, cost, offsets, start, goal)
 
 
 def test_long_moves_need_thick_blocks():
