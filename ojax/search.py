@@ -2,37 +2,37 @@
 
 The graph is implicit: a node is an integer point of ``grid_shape`` and move ``k`` goes
 from ``u`` to ``u + offsets[k]`` at cost ``edge_cost[k][u]`` (``inf`` = no edge). The
-engine is a label-correcting method (Bellman-Ford family) written for dense arrays. The
-costs are re-laid out once per search as incoming costs ``cin[k][v] = cost_k[v - o_k]``
-(aligned with the node they enter), the labels are padded with ``inf``, and one Jacobi
-step ``d[v] = min(d[v], min_k d[v - off_k] + cin_k[v])`` is one fused pass over the grid
-with one static window per move (gather-by-shift, no scatter), written into a second
-label buffer (ping-pong: updating the read buffer in place would make XLA copy every
-window). Steps run in a ``lax.while_loop`` that checks convergence every ``inner`` steps
-and stops at the first check where no label that can still matter changed, so the step
-count is the hop depth of the shortest-path tree around the goal, not the node count; it
-is bounded by the node count (after r steps every node whose shortest path has <= r hops
-is exact).
+method is label correcting (Bellman-Ford family) written for dense arrays: labels padded
+with ``inf``, and one Jacobi step ``d[v] = min(d[v], min_k d[v - o_k] + cin_k[v])`` with
+the incoming costs ``cin[k][v] = cost_k[v - o_k]`` (one static window per move,
+gather-by-shift, no scatter). Steps run in a ``lax.while_loop`` until no label that can
+still matter changed, so the step count is the hop depth of the shortest-path tree
+around the goal, not the node count; it is bounded by the node count (after r steps
+every node whose shortest path has <= r hops is exact). Two engines relax one problem:
 
-Growing boxes (one problem at a time): after S steps only nodes within S moves of the
-start can have finite labels, so while that region fits a box of a few static extents
-(30/55/80 % of each side), the steps run on that box only (dynamic origin). A corner to
-corner search then touches about half the cells a full-grid pass would.
+* ``engine="blocks"`` (default, :mod:`ojax._blocks`): a step relaxes only the 8^3-cell
+  blocks that an edge from a changed label enters (about 13 full-grid passes of work
+  for a corner-to-corner search on a random 64^3 grid instead of 78).
+* ``engine="dense"`` (:mod:`ojax._dense`): every cell of a growing box around the start
+  per step (the box holds every node within S moves after S steps), checked every
+  ``inner`` steps; the steps write into a second label buffer (ping-pong).
 
 A*-style pruning keeps exactness: with an admissible heuristic ``h`` (a lower bound of
 the remaining cost) and ``UB = d[goal]``, only label changes at nodes with
 ``d[u] + h[u] < UB`` (and at the goal) count as progress. At a state where none of those
-changed during the last ``inner`` steps, ``d[goal]`` is the optimum: on an optimal path
+changed during the last step(s), ``d[goal]`` is the optimum: on an optimal path
 the first node with a wrong label would have an exact predecessor with
 ``d + h <= optimum < UB`` that did not change during the last step, whose edge was
 therefore relaxed with its final label. (Relaxing the edges of the other nodes too is
 harmless: labels stay upper bounds.) The zero heuristic already ignores every node
 farther than the goal.
 
-Batches: under ``vmap`` over start/goal pairs with shared costs the members become a
-trailing (fastest varying) axis of the labels, so each step reads every cost once for
-the whole batch; a member's labels freeze at its own convergence, so its result equals
-the one-at-a-time result. Other batchings use the ordinary ``vmap``.
+Batches: on the CPU, block-sparse members run one after the other (``lax.map``). On
+accelerators (and with ``engine="dense"``), under ``vmap`` over start/goal pairs with
+shared costs the members become a trailing (fastest varying) axis of dense labels, so
+each step reads every cost once for the whole batch; a member's labels freeze at its
+own convergence, so its result equals the one-at-a-time result. Other batchings use the
+ordinary ``vmap``.
 
 The path is read back from the final labels: each node's tight predecessor (argmin of
 ``d[p] + cost``) has a label no larger, so the chain from the goal costs at most
