@@ -1,12 +1,13 @@
 """Block-sparse label correcting: the engine of :func:`ojax.shortest_path` for one problem.
 
 The grid is cut into blocks of ``block`` cells per axis (the last block of an axis is
-padded with cells that have no edges). The labels live in one inf-padded array; the
-incoming costs ``cin[k][v] = cost_k[v - o_k]`` are stored block by block, (NB, K,
-*block), so that a block's costs are one contiguous read. A step relaxes only the
-*active* blocks, ``chunk`` blocks at a time and the rest of the list ``chunk // 8`` at a
-time (gather the blocks' labels with a halo of
-``pad`` cells, one fused min over the K moves, scatter the new labels back):
+padded with cells that have no edges). The labels and the outgoing costs live in
+inf-padded arrays of the same layout (:func:`pad_grid`), so a block's incoming costs
+``cin[k][v] = cost_k[v - o_k]`` are one window of move k's costs (no per-search
+re-layout of the costs). A step relaxes only the *active* blocks, ``chunk`` blocks at a
+time and the rest of the list ``chunk // 8`` at a time (gather the blocks' labels with a
+halo of ``pad`` cells and one cost window per move, one fused min over the K moves,
+scatter the new labels back):
 
     d[v] <- min(d[v], min_k d[v - o_k] + cin_k[v])        for v in an active block.
 
@@ -62,21 +63,9 @@ def block_geometry(shape, offsets, block):
     return pad, bs, nb
 
 
-def to_blocks(x: Array, bs, nb, fill) -> Array:
-    """(*lead, *grid) -> (*lead, NB, *bs): block layout, padded with ``fill``."""
-    ndim = len(bs)
-    lead = x.shape[: x.ndim - ndim]
-    L = len(lead)
-    full = tuple(m * b for m, b in zip(nb, bs, strict=True))
-    pads = [(0, 0)] * L + [(0, p - n) for p, n in zip(full, x.shape[L:], strict=True)]
-    x = jnp.pad(x, pads, constant_values=fill)
-    x = x.reshape(lead + sum(((m, b) for m, b in zip(nb, bs, strict=True)), ()))
-    perm = list(range(L)) + [L + 2 * a for a in range(ndim)] + [L + 2 * a + 1 for a in range(ndim)]
-    return x.transpose(perm).reshape(lead + (math.prod(nb),) + tuple(bs))
-
-
 def from_blocks(xb: Array, bs, nb, shape) -> Array:
-    """Inverse of :func:`to_blocks` for a (NB, *bs) array: the (*shape) grid."""
+    """(NB, *bs) block-major values -> the (*shape) grid (block j at its coordinates
+    ``unravel(j, nb) * bs``; the padding cells past ``shape`` are dropped)."""
     ndim = len(bs)
     x = xb.reshape(tuple(nb) + tuple(bs))
     perm = sum(([a, ndim + a] for a in range(ndim)), [])
@@ -295,7 +284,6 @@ def relax_blocks(
 
     # tight predecessors, block by block over the whole grid (one pass)
     tiles = _tiles(D, origins, tshape)
-    interior = (slice(None),) + tuple(slice(p, p + b) for p, b in zip(pad, bs, strict=True))
     best = jnp.full(tiles[interior].shape, jnp.inf, dtype)
     arg = jnp.full(best.shape, -1, jnp.int8 if len(offsets) < 127 else jnp.int32)
     for k, o in enumerate(offsets):

@@ -16,21 +16,20 @@ from ojax import _blocks
 
 
 @pytest.mark.parametrize("shape,block", [((7, 5, 6), 3), ((9, 4), (4, 2)), ((2, 3, 8), 8)])
-def test_block_layout_round_trip(shape, block):
+def test_block_layout_brute_force(shape, block):
+    """pad_grid's layout and from_blocks (the predecessors' read-back) cell by cell."""
     offsets = ojax.grid_offsets(len(shape))
     pad, bs, nb = _blocks.block_geometry(shape, offsets, block)
-    x = np.random.default_rng(0).random((2,) + shape)
-    xb = np.asarray(_blocks.to_blocks(jnp.asarray(x), bs, nb, -1.0))
-    assert xb.shape == (2, int(np.prod(nb))) + bs
-    # brute force: block j holds the cells j_coords * bs + local (fill outside the grid)
+    assert all(m * b >= n > (m - 1) * b for m, b, n in zip(nb, bs, shape, strict=True))
+    xb = np.random.default_rng(0).random((int(np.prod(nb)),) + bs)
+    grid = np.asarray(_blocks.from_blocks(jnp.asarray(xb), bs, nb, shape))
+    assert grid.shape == shape
     for j, jc in enumerate(itertools.product(*map(range, nb))):
         for loc in itertools.product(*map(range, bs)):
             cell = tuple(c * b + q for c, b, q in zip(jc, bs, loc, strict=True))
-            inside = all(c < n for c, n in zip(cell, shape, strict=True))
-            want = x[(slice(None),) + cell] if inside else -1.0
-            np.testing.assert_array_equal(xb[(slice(None), j) + loc], want)
-    back = _blocks.from_blocks(jnp.asarray(xb[1]), bs, nb, shape)
-    np.testing.assert_array_equal(np.asarray(back), x[1])
+            if all(c < n for c, n in zip(cell, shape, strict=True)):
+                assert grid[cell] == xb[(j,) + loc]
+    x = np.random.default_rng(1).random((2,) + shape)
     xp = np.asarray(_blocks.pad_grid(jnp.asarray(x), shape, offsets, block, np.inf))
     inner = (slice(None),) + tuple(slice(p, p + n) for p, n in zip(pad, shape, strict=True))
     np.testing.assert_array_equal(xp[inner], x)
