@@ -1,6 +1,6 @@
 """Diagnostic, not a benchmark (uses private functions): where a 100^3 search spends time.
 
-    python -m ojax.benchmarks.search_diag 100 OUT.json [single]   # on the GPU
+    python -m ojax.benchmarks.search_diag 100 OUT.json [single | quick]   # on the GPU
 
 Times (median ms, first call s) of: the jitted search with each engine (dense steps on
 growing boxes; block-sparse with several chunk sizes) and path read-back, 64 vmapped
@@ -53,8 +53,11 @@ def main(argv) -> dict:
     engines += [
         (f"blocks16_call_u4_l{m}", ("blocks", 16, (-(-n // 16)) ** 3, 4, m)) for m in (1, 4)
     ]
+    quick = len(argv) > 2 and argv[2] == "quick"  # few variants, one read-back
+    if quick:
+        engines = [engines[0], engines[2], engines[5], engines[7]]
     for name, eng in engines:
-        for ext in ("doubling", "loop"):
+        for ext in ("doubling",) if quick else ("doubling", "loop"):
             f = jax.jit(
                 lambda c, s, g, eng=eng, ext=ext: search._shortest_path_jit(
                     c, s, g, h0, offsets=st, max_len=L, inner=8, extract=ext, engine=eng
