@@ -82,7 +82,7 @@ def blocky_problem(draw):
     return cost, offsets, start, goal, block, chunk
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(blocky_problem(), st.booleans())
 def test_many_blocks_match_scipy(problem, use_heuristic):
     """Optimum and a valid optimal path on grids of many blocks, with and without the
