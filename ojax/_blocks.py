@@ -44,6 +44,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from ojax._dense import _first_argmin, _windows
 from ojax.design import Array
 
 __all__ = ["block_geometry", "pad_grid", "relax_blocks"]
@@ -154,16 +155,12 @@ def _put(D: Array, starts: Array, upd: Array) -> Array:
     )
 
 
-def _block_min(tiles, cost, offsets, pad, bs):
-    """(old labels, min(old, min_k tiles[window_k] + cost[k])), both (C, *bs)."""
-    interior = (slice(None),) + tuple(slice(p, p + b) for p, b in zip(pad, bs, strict=True))
+def _block_min(tiles, cost, interior, wins):
+    """(old labels, min(old, min_k tiles[wins[k]] + cost[k])), both (C, *bs)."""
     old = tiles[interior]
     best = old
-    for k, o in enumerate(offsets):
-        win = (slice(None),) + tuple(
-            slice(p - oi, p - oi + b) for p, oi, b in zip(pad, o, bs, strict=True)
-        )
-        best = jnp.minimum(best, tiles[win] + cost[k])
+    for k, w in enumerate(wins):
+        best = jnp.minimum(best, tiles[w] + cost[k])
     return old, best
 
 
@@ -225,7 +222,9 @@ def relax_blocks(
         jnp.zeros(NB + 1, bool).at[nbr[start_block]].set(valid_start)[:NB]
     )  # the start's label "changed" at step 0: its block and all neighbours
 
+    # static windows of a gathered tile: its block, and the sources of each move
     interior = (slice(None),) + tuple(slice(p, p + b) for p, b in zip(pad, bs, strict=True))
+    wins = [(slice(None),) + w for w in _windows(offsets, pad, bs)]
 
     def relax_chunk(at, carry, ids, ub, C):
         D, nxt = carry
@@ -235,9 +234,9 @@ def relax_blocks(
         # one gather per move (each fuses into the relaxation; one (K, C, ...) gather
         # would be materialized first, doubling the traffic of the costs)
         cost = [_tiles(cost_p[k], starts + shift[k], bs) for k in range(K)]
-        old, new = _block_min(tiles, cost, offsets, pad, bs)
+        old, new = _block_min(tiles, cost, interior, wins)
         for _ in range(local - 1):  # more Jacobi steps inside the gathered blocks
-            _, new = _block_min(tiles.at[interior].set(new), cost, offsets, pad, bs)
+            _, new = _block_min(tiles.at[interior].set(new), cost, interior, wins)
         hb = h_p if h_p.ndim == 0 else _tiles(h_p, starts + pad_a, bs)
         ch = (new < old) & (new + hb < ub)
         D = _put(D, starts + pad_a, new)
@@ -284,16 +283,8 @@ def relax_blocks(
 
     # tight predecessors, block by block over the whole grid (one pass)
     tiles = _tiles(D, origins, tshape)
-    best = jnp.full(tiles[interior].shape, jnp.inf, dtype)
-    arg = jnp.full(best.shape, -1, jnp.int8 if len(offsets) < 127 else jnp.int32)
-    for k, o in enumerate(offsets):
-        win = (slice(None),) + tuple(
-            slice(p - oi, p - oi + b) for p, oi, b in zip(pad, o, bs, strict=True)
-        )
-        cand = tiles[win] + _tiles(cost_p[k], origins + shift[k], bs)
-        better = cand < best
-        best = jnp.where(better, cand, best)
-        arg = jnp.where(better, jnp.asarray(k, arg.dtype), arg)
+    cands = (tiles[w] + _tiles(cost_p[k], origins + shift[k], bs) for k, w in enumerate(wins))
+    arg = _first_argmin(cands, (NB,) + bs, dtype, K)
     pred = from_blocks(arg, bs, nb, shape)
     labels = D[tuple(slice(p, p + n) for p, n in zip(pad, shape, strict=True))]
     return labels, steps, pred

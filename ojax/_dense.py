@@ -189,10 +189,16 @@ def _tight_pred(dp, cb, wins, pad):
     """
     ndim = len(pad)
     shape = tuple(n - 2 * p for n, p in zip(dp.shape[:ndim], pad, strict=True)) + dp.shape[ndim:]
-    best = jnp.full(shape, jnp.inf, dp.dtype)
-    arg = jnp.full(shape, -1, jnp.int8 if len(wins) < 127 else jnp.int32)
-    for k, w in enumerate(wins):
-        cand = dp[w] + cb[k]
+    return _first_argmin((dp[w] + cb[k] for k, w in enumerate(wins)), shape, dp.dtype, len(wins))
+
+
+def _first_argmin(cands, shape, dtype, K: int) -> Array:
+    """Index of the smallest of the K candidate arrays ``cands`` (an iterable, so that
+    each is formed only when used), first one on ties; -1 where all are inf.
+    int8 (int32 for K >= 127) of ``shape``."""
+    best = jnp.full(shape, jnp.inf, dtype)
+    arg = jnp.full(shape, -1, jnp.int8 if K < 127 else jnp.int32)
+    for k, cand in enumerate(cands):
         better = cand < best
         best = jnp.where(better, cand, best)
         arg = jnp.where(better, jnp.asarray(k, arg.dtype), arg)

@@ -139,8 +139,10 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     shape = d0.shape
     goal_flat = jnp.ravel_multi_index(tuple(goal), shape, mode="clip").astype(jnp.int32)
 
+    blocks = engine is not None and engine[0] == "blocks"
+
     def one(c, h, d0, gf, s):
-        if engine is not None and engine[0] == "blocks":
+        if blocks:
             _, block, chunk, unroll, local = engine
             g = jnp.stack(jnp.unravel_index(gf, shape)).astype(jnp.int32)
             cp = pad_grid(c, shape, offsets, block, jnp.inf)
@@ -156,7 +158,7 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     @solve.def_vmap
     def _rule(axis_size, in_batched, c, h, d0, gf, s):
         c_b, h_b, d_b, g_b, _ = in_batched
-        if engine is not None and engine[0] == "blocks" and jax.default_backend() == "cpu":
+        if blocks and jax.default_backend() == "cpu":
             # On the CPU one block-sparse search already fills the vector units; a vmapped
             # one gathers for all members and runs to the slowest (0.27x the one-at-a-time
             # rate on the 2-core CPU for cost batches; the dense trailing-axis batch of
@@ -185,7 +187,7 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     if start is None:  # the argmin of d0 (one start); unused without boxes
         start = (
             jnp.stack(jnp.unravel_index(jnp.argmin(d0.reshape(-1)), shape))
-            if boxes or engine is not None
+            if boxes or blocks
             else jnp.zeros(len(shape), jnp.int32)
         )
     return solve(edge_cost, h, d0, goal_flat, jnp.asarray(start).astype(jnp.int32))
