@@ -55,7 +55,8 @@ def main(argv) -> dict:
     ]
     quick = len(argv) > 2 and argv[2] == "quick"  # few variants, one read-back
     if quick:
-        engines = [engines[0], engines[2], engines[5], engines[7]]
+        keep = ("dense", "blocks8_c512", "blocks8_call_u8_l1", "blocks8_call_u4_l4")
+        engines = [e for e in engines if e[0] in keep]
     for name, eng in engines:
         for ext in ("doubling",) if quick else ("doubling", "loop"):
             f = jax.jit(
