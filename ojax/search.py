@@ -55,6 +55,7 @@ from jax import lax
 from ojax._backtrack import _backtrack, _backtrack_doubling
 from ojax._blocks import pad_grid, relax_blocks
 from ojax._dense import _incoming, _relax, _shift
+from ojax._tiled import relax_tiled, supports_tiled
 from ojax.design import Array
 
 __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
@@ -140,8 +141,14 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     goal_flat = jnp.ravel_multi_index(tuple(goal), shape, mode="clip").astype(jnp.int32)
 
     blocks = engine is not None and engine[0] == "blocks"
+    tiled = engine is not None and engine[0] == "tiled"
 
     def one(c, h, d0, gf, s):
+        if tiled:
+            _, tile, local, unroll, warps = engine
+            g = jnp.stack(jnp.unravel_index(gf, shape)).astype(jnp.int32)
+            valid = d0[tuple(s)] == 0
+            return relax_tiled(c, h, s, g, shape, offsets, valid, tile, local, unroll, warps)
         if blocks:
             _, block, chunk, unroll, local = engine
             g = jnp.stack(jnp.unravel_index(gf, shape)).astype(jnp.int32)
@@ -187,7 +194,7 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     if start is None:  # the argmin of d0 (one start); unused without boxes
         start = (
             jnp.stack(jnp.unravel_index(jnp.argmin(d0.reshape(-1)), shape))
-            if boxes or blocks
+            if boxes or blocks or tiled
             else jnp.zeros(len(shape), jnp.int32)
         )
     return solve(edge_cost, h, d0, goal_flat, jnp.asarray(start).astype(jnp.int32))
@@ -345,6 +352,8 @@ def shortest_path(
     engine: str = "auto",
     block: int = 8,
     chunk: int | None = None,
+    tile=(8, 8, 16),
+    local: int = 4,
 ) -> ShortestPath:
     """Exact shortest path between two grid points (Dijkstra optimum, A*-style pruning).
 
@@ -366,13 +375,21 @@ def shortest_path(
             overshoots the converged state by fewer than ``inner`` steps.
         engine: relaxation of one problem (static): ``"blocks"`` (block-sparse: only
             the blocks an edge from a changed label enters are relaxed, see
-            :mod:`ojax._blocks`), ``"dense"`` (every cell of a growing box per step) or
-            ``"auto"`` (blocks). Batches of start/goal pairs sharing the costs always
-            run the dense steps with the pairs as a trailing axis (costs read once).
+            :mod:`ojax._blocks`), ``"dense"`` (every cell of a growing box per step),
+            ``"tiled"`` (one GPU kernel per round over tiles of ``tile`` cells, each
+            active tile running ``local`` sweeps on its cells, :mod:`ojax._tiled`; 3-D
+            grids with unit moves only; on the CPU it runs interpreted, for tests) or
+            ``"auto"``: blocks on the CPU, tiled on a GPU where it applies, dense
+            otherwise. Batches of start/goal pairs sharing the costs run the dense
+            steps with the pairs as a trailing axis (costs read once) except on the CPU.
         block: cells per axis of a block (static, ``engine="blocks"``; default 8).
         chunk: blocks relaxed per gather (static; the rest of a step's list, fewer than
             ``chunk``, runs in gathers of ``chunk // 8``); default on CPU half the
             blocks, clipped to [16, 256]; 512 elsewhere.
+        tile: cells per axis of a tile (static, ``engine="tiled"``; powers of two,
+            default (8, 8, 16)).
+        local: Gauss-Seidel sweeps of an active tile per round (static,
+            ``engine="tiled"``; default 4).
         extract: path read-back (static): ``"loop"`` (a sequential walk, 8 hops per
             loop iteration; best on CPU), ``"doubling"`` (pointer doubling, log2(N)
             vectorized gathers, no per-hop loop) or ``"auto"`` (loop on CPU, doubling
@@ -421,10 +438,24 @@ def shortest_path(
         raise ValueError(f"extract must be 'auto', 'loop' or 'doubling', got {extract!r}")
     if int(inner) < 1:
         raise ValueError(f"inner must be >= 1, got {inner}")
-    if engine == "auto":
-        engine = "blocks"
-    if engine not in ("blocks", "dense"):
-        raise ValueError(f"engine must be 'auto', 'blocks' or 'dense', got {engine!r}")
+    unit3 = supports_tiled(shape, offs_np)
+    if engine == "auto":  # measured: MODEL.md "The engine", BENCHMARKS.md "Gait planning"
+        backend = jax.default_backend()
+        engine = (
+            "blocks" if backend == "cpu" else "tiled" if backend == "gpu" and unit3 else "dense"
+        )
+    if engine not in ("blocks", "dense", "tiled"):
+        raise ValueError(f"engine must be 'auto', 'blocks', 'dense' or 'tiled', got {engine!r}")
+    if engine == "tiled" and not unit3:
+        raise ValueError(
+            "engine='tiled' needs a 3-D grid and moves of at most one cell per axis, got "
+            f"grid {tuple(shape)} and offsets with reach {int(np.abs(offs_np).max(initial=0))}"
+        )
+    tile = tuple(int(t) for t in np.broadcast_to(np.asarray(tile), (3,)))
+    if any(t < 1 or t & (t - 1) for t in tile):
+        raise ValueError(f"tile must be powers of two >= 1 per axis, got {tile}")
+    if int(local) < 1:
+        raise ValueError(f"local must be >= 1, got {local}")
     if int(block) < 1:
         raise ValueError(f"block must be >= 1, got {block}")
     if chunk is None:  # CPU: half the blocks, 16 to 256 (measured, MODEL.md "The engine")
@@ -432,7 +463,11 @@ def shortest_path(
         chunk = max(16, min(256, nblk // 2)) if jax.default_backend() == "cpu" else 512
     if int(chunk) < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
-    eng = ("blocks", int(block), int(chunk), 1, 1) if engine == "blocks" else ("dense",)
+    eng = {
+        "blocks": ("blocks", int(block), int(chunk), 1, 1),
+        "tiled": ("tiled", tile, int(local), 2, 4),
+        "dense": ("dense",),
+    }[engine]
     N = math.prod(shape)
     max_len = N if max_len is None else int(max_len)
     if max_len < 1:

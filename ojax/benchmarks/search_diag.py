@@ -1,6 +1,6 @@
 """Diagnostic, not a benchmark (uses private functions): where a 100^3 search spends time.
 
-    python -m ojax.benchmarks.search_diag 100 OUT.json [single | quick]   # on the GPU
+    python -m ojax.benchmarks.search_diag 100 OUT.json [single | quick | tiled]   # on the GPU
 
 Times (median ms, first call s) of: the jitted search with each engine (dense steps on
 growing boxes; block-sparse with several chunk sizes) and path read-back, 64 vmapped
@@ -38,6 +38,11 @@ def main(argv) -> dict:
     from ojax.chunkstore import save_json_atomic
 
     n = int(argv[0]) if argv else 100
+
+    def save(rec):  # after every section, so a time-out keeps what was measured
+        if len(argv) > 1:
+            save_json_atomic(argv[1], rec)
+
     out = {"device": str(jax.devices()[0].device_kind), "n": n}
     offs, cost = bs.random_grid(n)
     c = jnp.asarray(cost)
@@ -69,9 +74,10 @@ def main(argv) -> dict:
         out[f"single_{name}_steps"] = int(r.rounds)
         out[f"single_{name}_cost"] = float(r.cost)
         print(name, out[f"single_{name}_doubling_ms"], flush=True)
+        save(out)
     if len(argv) > 2 and argv[2] == "single":  # the single searches only
         print(json.dumps(out, indent=1))
-        save_json_atomic(argv[1], out)
+        save(out)
         return out
     rng = np.random.default_rng(4)
     S = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
@@ -79,6 +85,7 @@ def main(argv) -> dict:
     pairs = jax.jit(jax.vmap(lambda s, g: ojax.shortest_path(c, offs, s, g, max_len=L)))
     out["pairs64_ms"] = T(lambda: pairs(S, G), r=3)
     print("pairs", out["pairs64_ms"], flush=True)
+    save(out)
     lengths = jnp.asarray(np.linalg.norm(offs, axis=1), jnp.float32).reshape(1, -1, 1, 1, 1)
     u = jax.random.uniform(jax.random.key(3), (64, len(offs), n, n, n), jnp.float32, 1, 2)
     cs = jax.block_until_ready(lengths * u)
@@ -92,15 +99,91 @@ def main(argv) -> dict:
         out[f"costs64_{name}_ms"] = T(lambda f=f: f(cs), r=3)
         out[f"costs_one_{name}_ms"] = T(lambda one=one: one(cs[0]), r=3)
         print("costs", name, out[f"costs64_{name}_ms"], out[f"costs_one_{name}_ms"], flush=True)
+        save(out)
     out["api_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g))
     out["api_L4n_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g, max_len=4 * n))
     out["api_octile_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g, bs.octile))
     out["check_ms"] = T(lambda: search._any_negative_or_nan(c))
     print(json.dumps(out, indent=1))
-    if len(argv) > 1:
+    save(out)
+    return out
+
+
+def tiled(argv) -> dict:
+    """The tiled engine (:mod:`ojax._tiled`): tile shapes, sweeps per round, rounds per
+    loop iteration, warps; 64 cost arrays and 64 pairs (vmapped relaxation against the
+    dense trailing-axis batch); the public call. ``argv = [n, OUT.json, "tiled"]``."""
+    from ojax._tiled import relax_tiled
+    from ojax.chunkstore import save_json_atomic
+
+    n = int(argv[0])
+    out = {"device": str(jax.devices()[0].device_kind), "n": n, "jax": jax.__version__}
+    offs, cost = bs.random_grid(n)
+    c = jnp.asarray(cost)
+    s, g = jnp.zeros(3, jnp.int32), jnp.full(3, n - 1, jnp.int32)
+    h0 = jnp.zeros((), jnp.float32)
+    st = tuple(tuple(int(v) for v in o) for o in offs)
+    L = 4 * n
+
+    def single(eng):
+        return jax.jit(
+            lambda c, s, g: search._shortest_path_jit(
+                c, s, g, h0, offsets=st, max_len=L, inner=8, extract="doubling", engine=eng
+            )
+        )
+
+    f = single(("dense",))
+    out["dense_ms"] = T(lambda: f(c, s, g), r=5)
+    ref = float(f(c, s, g).cost)
+    print("dense", out["dense_ms"], flush=True)
+    variants = [((8, 8, 16), m, 2, 4) for m in (1, 2, 4, 8)]
+    variants += [((4, 8, 32), 4, 2, 4), ((8, 8, 8), 4, 2, 4), ((4, 4, 32), 4, 2, 4)]
+    variants += [((8, 8, 16), 4, 4, 4), ((8, 8, 16), 4, 2, 8), ((16, 8, 16), 4, 2, 8)]
+    for tile, m, u, w in variants:
+        name = f"tiled_{'x'.join(map(str, tile))}_l{m}_u{u}_w{w}"
+        try:
+            f = single(("tiled", tile, m, u, w))
+            out[name + "_ms"] = T(lambda f=f: f(c, s, g), r=5)
+            r = f(c, s, g)
+            out[name + "_rounds"] = int(r.rounds)
+            out[name + "_exact"] = float(r.cost) == ref
+        except Exception as e:  # noqa: BLE001 - record and go on
+            out[name + "_error"] = f"{type(e).__name__}: {str(e)[-1500:]}"
+        print(name, {k: v for k, v in out.items() if k.startswith(name)}, flush=True)
         save_json_atomic(argv[1], out)
+    rng = np.random.default_rng(4)
+    S = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
+    G = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
+    ok = jnp.asarray(True)
+    relax = jax.jit(lambda c, s, g: relax_tiled(c, h0, s, g, (n,) * 3, st, ok)[0][tuple(g)])
+    vrelax = jax.jit(jax.vmap(lambda s, g: relax_tiled(c, h0, s, g, (n,) * 3, st, ok)[0][tuple(g)]))
+    out["relax_one_pair_ms"] = T(lambda: [relax(c, S[i], G[i]) for i in range(8)], r=3)
+    out["relax_pairs64_vmap_ms"] = T(lambda: vrelax(S, G), r=3)
+    pairs = jax.jit(jax.vmap(lambda s, g: ojax.shortest_path(c, offs, s, g, max_len=L)))
+    out["pairs64_default_ms"] = T(lambda: pairs(S, G), r=3)
+    one = jax.jit(lambda s, g: ojax.shortest_path(c, offs, s, g, max_len=L))
+    out["pairs_one_x8_ms"] = T(lambda: [one(S[i], G[i]) for i in range(8)], r=3)
+    print("pairs", {k: v for k, v in out.items() if "pair" in k}, flush=True)
+    save_json_atomic(argv[1], out)
+    lengths = jnp.asarray(np.linalg.norm(offs, axis=1), jnp.float32).reshape(1, -1, 1, 1, 1)
+    u = jax.random.uniform(jax.random.key(3), (64, len(offs), n, n, n), jnp.float32, 1, 2)
+    cs = jax.block_until_ready(lengths * u)
+    del u
+    fc = jax.jit(jax.vmap(lambda cc: ojax.shortest_path(cc, offs, S[0], G[0], max_len=L)))
+    f1 = jax.jit(lambda cc: ojax.shortest_path(cc, offs, S[0], G[0], max_len=L))
+    out["costs64_ms"] = T(lambda: fc(cs), r=3)
+    out["costs_one_x8_ms"] = T(lambda: [f1(cs[i]) for i in range(8)], r=3)
+    print("costs", out["costs64_ms"], out["costs_one_x8_ms"], flush=True)
+    out["api_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g))
+    out["api_octile_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g, bs.octile))
+    out["api_exact"] = float(ojax.shortest_path(c, offs, s, g).cost) == ref
+    print(json.dumps(out, indent=1))
+    save_json_atomic(argv[1], out)
     return out
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    if len(sys.argv) > 3 and sys.argv[3] == "tiled":
+        tiled(sys.argv[1:])
+    else:
+        main(sys.argv[1:])

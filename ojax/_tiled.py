@@ -1,0 +1,267 @@
+"""Tiled label correcting in one GPU kernel per round (Pallas/Triton): the accelerator
+engine of :func:`ojax.shortest_path` for one problem on a 3-D grid with unit moves.
+
+The grid is cut into tiles of ``tile`` cells (powers of two). A *round* is one kernel
+launch over all tiles; a tile that is not active returns at once, an active one loads its
+incoming costs once (``cin_k[v] = cost_k[v - o_k]``, K windows of the padded outgoing
+costs) and runs ``local`` Gauss-Seidel sweeps over its cells,
+
+    d[v] <- min(d[v], min_k d[v - o_k] + cin_k[v]),
+
+reading the labels where they are (its own, written by the previous sweep after a block
+barrier, and its neighbours', which other tiles may be writing during the same round).
+So the costs travel from memory once per round and tile, not once per step, and the
+labels of a sweep come from the on-chip caches.
+
+Exactness. Every label ever written is ``min`` of labels that are path costs, so labels
+stay upper bounds that only decrease (a cell is written by its own tile only, and only
+where it decreases). A round writes, per tile, one flag per side (the 3^3 displacements
+delta): whether a label changed (and still matters, below) in the layer of the tile that
+faces delta. The next round's active tiles are those that a flagged side faces (and the
+flagged tiles themselves). Invariant: at the end of a round every edge into a tile that
+the next round leaves inactive is satisfied (``d[v] <= d[u] + c``), for the edges that
+matter. If the tile ran, nothing changed in it or its neighbours during the round, so its
+last sweep read final values; if it did not run, the invariant held before and no label
+that enters it changed. With an admissible heuristic ``h`` and ``UB = d[goal]`` a change
+counts only where ``d + h < UB`` (the A* pruning argument of :mod:`ojax._blocks`). So a
+round in which no tile changed ends at the optimum at the goal. Rounds are bounded by the
+node count (a round does at least the work of one Jacobi step).
+
+Only for unit moves (``|o| <= 1`` per axis) in 3-D, float32 or float64; other problems
+use :mod:`ojax._blocks` or :mod:`ojax._dense`. On the CPU the kernel runs in Pallas's
+interpreter (tests only: slow).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import jax
+import jax.numpy as jnp
+from jax import lax
+from jax.experimental import pallas as pl
+
+from ojax._dense import _first_argmin, _shift, _windows
+from ojax.design import Array
+
+__all__ = ["relax_tiled", "supports_tiled", "tile_geometry"]
+
+_SIDES = list(itertools.product((-1, 0, 1), repeat=3))  # displacement of each side flag
+
+
+def supports_tiled(shape, offsets) -> bool:
+    """Whether :func:`relax_tiled` handles this grid: 3-D and every move within one cell."""
+    return len(shape) == 3 and all(max(abs(int(v)) for v in o) <= 1 for o in offsets)
+
+
+def _pow2_at_most(t: int, n: int) -> int:
+    """The tile length along an axis of n cells: t, or the power of two >= n if smaller."""
+    return min(int(t), 1 << max(0, math.ceil(math.log2(max(n, 1)))))
+
+
+def tile_geometry(shape, tile):
+    """(tile shape, tiles per axis, padded label shape) of :func:`relax_tiled`."""
+    ts = tuple(_pow2_at_most(t, n) for t, n in zip(tile, shape, strict=True))
+    nt = tuple(-(-n // t) for n, t in zip(shape, ts, strict=True))
+    Dshape = tuple(m * t + 2 for m, t in zip(nt, ts, strict=True))
+    return ts, nt, Dshape
+
+
+def _pad(x: Array, shape, ts, nt, fill) -> Array:
+    """(*lead, *shape) -> (*lead, *Dshape): one cell of ``fill`` before each axis, the
+    tile remainder and one cell after it."""
+    lead = x.ndim - 3
+    widths = [(0, 0)] * lead + [(1, m * t - n + 1) for n, t, m in zip(shape, ts, nt, strict=True)]
+    return jnp.pad(x, widths, constant_values=fill)
+
+
+def _reduce_sides(ch: Array, ts) -> list:
+    """27 int32 scalars: max of ``ch`` (TX, TY, TZ) over the layer facing each side of
+    :data:`_SIDES` (the whole tile along axes where the displacement is 0)."""
+
+    def three(x, a):  # (lo layer, all, hi layer) reductions over the leading axis
+        i = lax.broadcasted_iota(jnp.int32, x.shape, 0)
+        zero = jnp.zeros_like(x)
+        return (
+            jnp.max(jnp.where(i == 0, x, zero), axis=0),
+            jnp.max(x, axis=0),
+            jnp.max(jnp.where(i == ts[a] - 1, x, zero), axis=0),
+        )
+
+    out = []
+    for rx in three(ch, 0):
+        for ry in three(rx, 1):
+            out.extend(three(ry, 2))
+    return out  # C order over (dx, dy, dz) in (-1, 0, 1)^3, as _SIDES
+
+
+def _round_kernel(offsets, ts, shape, local, has_h, barrier):
+    """The kernel of one round (see the module docstring), for static moves and tiles."""
+    TX, TY, TZ = ts
+    X, Y, Z = shape
+
+    def kernel(*refs):
+        if has_h:
+            act_ref, goal_ref, cost_ref, h_ref, _, D, F = refs
+        else:
+            act_ref, goal_ref, cost_ref, _, D, F = refs
+        i, j, l = pl.program_id(0), pl.program_id(1), pl.program_id(2)
+        active = act_ref[i, j, l] != 0
+
+        @pl.when(active)
+        def _run():
+            x0, y0, z0 = i * TX, j * TY, l * TZ  # tile origin (grid coordinates)
+
+            def win(ref_or_view, dx, dy, dz):  # window at padded origin + 1 - o
+                return ref_or_view[
+                    pl.ds(x0 + 1 + dx, TX), pl.ds(y0 + 1 + dy, TY), pl.ds(z0 + 1 + dz, TZ)
+                ]
+
+            xs = x0 + lax.broadcasted_iota(jnp.int32, ts, 0)
+            ys = y0 + lax.broadcasted_iota(jnp.int32, ts, 1)
+            zs = z0 + lax.broadcasted_iota(jnp.int32, ts, 2)
+            inside = (xs < X) & (ys < Y) & (zs < Z)
+            cin = [win(cost_ref.at[k], -o[0], -o[1], -o[2]) for k, o in enumerate(offsets)]
+            hh = win(h_ref, 0, 0, 0) if has_h else None
+            ub = D[goal_ref[0], goal_ref[1], goal_ref[2]]
+            ch = jnp.zeros(ts, jnp.int32)
+            for _ in range(local):
+                old = win(D, 0, 0, 0)
+                best = old
+                for k, o in enumerate(offsets):
+                    best = jnp.minimum(best, win(D, -o[0], -o[1], -o[2]) + cin[k])
+                dec = inside & (best < old)
+                win_ref = D.at[pl.ds(x0 + 1, TX), pl.ds(y0 + 1, TY), pl.ds(z0 + 1, TZ)]
+                _store(win_ref, best, dec)
+                counts = dec & ((best + hh < ub) if has_h else (best < ub))
+                ch = jnp.maximum(ch, counts.astype(jnp.int32))
+                if barrier:
+                    _barrier()
+            for s, v in enumerate(_reduce_sides(ch, ts)):
+                F[i, j, l, s] = v
+
+        @pl.when(jnp.logical_not(active))
+        def _skip():
+            for s in range(len(_SIDES)):
+                F[i, j, l, s] = jnp.int32(0)
+
+    return kernel
+
+
+def _store(ref, val, mask):
+    from jax.experimental.pallas import triton as plt
+
+    plt.store(ref, val, mask=mask)
+
+
+def _barrier():
+    from jax.experimental.pallas import triton as plt
+
+    plt.debug_barrier()
+
+
+def _spread(F: Array) -> Array:
+    """(nx, ny, nz, 27) side flags -> (nx, ny, nz) int32 activity of the next round:
+    act[t] = OR over sides s of F[t - delta_s, s]."""
+    act = jnp.zeros(F.shape[:3], jnp.int32)
+    for s, delta in enumerate(_SIDES):
+        act = jnp.maximum(act, _shift(F[..., s], delta, 0))
+    return act
+
+
+def relax_tiled(
+    cost: Array,
+    h: Array,
+    start: Array,
+    goal: Array,
+    shape,
+    offsets,
+    valid_start: Array,
+    tile=(8, 8, 16),
+    local: int = 4,
+    unroll: int = 2,
+    num_warps: int = 4,
+    interpret: bool | None = None,
+):
+    """Tiled label correcting for one problem (see the module docstring).
+
+    Arguments:
+        cost: (K, X, Y, Z) outgoing costs (inf = no edge; moves leaving the grid are
+            ignored).
+        h: () or (X, Y, Z) admissible heuristic (only used to prune activity).
+        start, goal: (3,) int32 grid points (inside the grid).
+        shape: static grid shape; offsets: static unit moves (:func:`supports_tiled`).
+        valid_start: () bool; False leaves every label inf.
+        tile: static tile shape (powers of two; clipped to the grid).
+        local: static Gauss-Seidel sweeps per active tile and round.
+        unroll: static rounds per loop iteration (one host sync each on a GPU; a round
+            with no active tile only launches the kernel).
+        num_warps: static Triton warps per tile.
+        interpret: run the kernel in Pallas's interpreter (default: on the CPU).
+
+    Returns:
+        (labels (X, Y, Z), rounds run () int32, tight predecessors (X, Y, Z) int8 with
+        -1 where no finite candidate exists).
+    """
+    if interpret is None:
+        interpret = jax.default_backend() == "cpu"
+    ts, nt, Dshape = tile_geometry(shape, tile)
+    dtype = cost.dtype
+    N = math.prod(shape)
+    has_h = h.ndim > 0
+    cost_p = _pad(cost, shape, ts, nt, jnp.inf)
+    h_p = _pad(h.astype(dtype), shape, ts, nt, 0) if has_h else None
+    start = jnp.asarray(start, jnp.int32)
+    goal_p = jnp.asarray(goal, jnp.int32) + 1
+
+    D0 = jnp.full(Dshape, jnp.inf, dtype)
+    D0 = D0.at[tuple(start + 1)].set(jnp.where(valid_start, 0.0, jnp.inf).astype(dtype))
+    # the start's label "changed" before round 0: its tile and all tiles around it
+    seed = (
+        jnp.zeros(nt, jnp.int32)
+        .at[tuple(start // jnp.asarray(ts, jnp.int32))]
+        .set(valid_start.astype(jnp.int32))
+    )
+    act0 = _spread(jnp.broadcast_to(seed[..., None], nt + (len(_SIDES),)))
+
+    kernel = _round_kernel(offsets, ts, shape, int(local), has_h, barrier=not interpret)
+    extra = {}
+    if not interpret:
+        from jax.experimental.pallas import triton as plt
+
+        extra["compiler_params"] = plt.CompilerParams(num_warps=int(num_warps), num_stages=1)
+    d_index = 4 if has_h else 3
+    call = pl.pallas_call(
+        kernel,
+        out_shape=(
+            jax.ShapeDtypeStruct(Dshape, dtype),
+            jax.ShapeDtypeStruct(nt + (len(_SIDES),), jnp.int32),
+        ),
+        grid=nt,
+        input_output_aliases={d_index: 0},
+        interpret=interpret,
+        name="ojax_relax_tiles",
+        **extra,
+    )
+    consts = (goal_p, cost_p) + ((h_p,) if has_h else ())
+
+    def body(state):
+        D, act, rounds = state
+        for _ in range(unroll):
+            ran = jnp.any(act != 0)
+            D, F = call(act, *consts, D)
+            rounds = rounds + ran.astype(jnp.int32)
+            act = _spread(F)
+        return D, act, rounds
+
+    def cond(state):
+        return jnp.any(state[1] != 0) & (state[2] < N + 1)
+
+    D, _, rounds = lax.while_loop(cond, body, (D0, act0, jnp.int32(0)))
+    pad = (1, 1, 1)
+    wins = _windows(offsets, pad, shape)
+    cands = (D[w] + cost_p[k][w] for k, w in enumerate(wins))
+    pred = _first_argmin(cands, tuple(shape), dtype, len(offsets))
+    labels = D[tuple(slice(1, 1 + n) for n in shape)]
+    return labels, rounds, pred

@@ -1,0 +1,143 @@
+"""The tiled GPU engine of ojax.shortest_path (one Pallas kernel per round): its side flags
+and activity spread against NumPy brute force, whole searches against scipy's Dijkstra.
+
+On the CPU the kernel runs in Pallas's interpreter (each new shape is one slow compile:
+few examples); on a GPU (``pytest tests/test_search_tiled.py`` on the device) the compiled
+Triton kernel runs, where the tiles of one round really run concurrently, with more
+examples.
+"""
+
+import itertools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_search import assert_optimal, octile, scipy_cost
+
+import ojax
+from ojax import _tiled
+
+ON_GPU = jax.default_backend() == "gpu"
+SIDES = list(itertools.product((-1, 0, 1), repeat=3))
+
+
+def test_side_flags_and_spread_brute_force():
+    """_reduce_sides: a changed cell in the layer facing each displacement (the whole tile
+    along axes where it is 0); _spread: tile t is active iff a flagged side of a tile
+    t - delta faces it."""
+    ts = (4, 2, 8)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        ch = (rng.random(ts) < 0.03).astype(np.int32)
+        got = [int(v) for v in _tiled._reduce_sides(jnp.asarray(ch), ts)]
+        for s, delta in enumerate(SIDES):
+            want = any(
+                all(
+                    d == 0 or (d < 0 and u[a] == 0) or (d > 0 and u[a] == ts[a] - 1)
+                    for a, d in enumerate(delta)
+                )  # fmt: skip
+                for u in zip(*np.nonzero(ch), strict=True)
+            )
+            assert got[s] == want, delta
+    nt = (3, 4, 2)
+    F = (rng.random(nt + (27,)) < 0.05).astype(np.int32)
+    act = np.asarray(_tiled._spread(jnp.asarray(F)))
+    for t in itertools.product(*map(range, nt)):
+        want = any(
+            F[tuple(np.subtract(t, d))][s]
+            for s, d in enumerate(SIDES)
+            if all(0 <= t[a] - d[a] < nt[a] for a in range(3))
+        )
+        assert act[t] == want, t
+
+
+def test_tile_geometry_covers_the_grid():
+    ts, nt, Dshape = _tiled.tile_geometry((100, 3, 17), (8, 8, 16))
+    assert ts == (8, 4, 16) and nt == (13, 1, 2) and Dshape == (106, 6, 34)
+    x = np.random.default_rng(1).random((2, 100, 3, 17))
+    xp = np.asarray(_tiled._pad(jnp.asarray(x), (100, 3, 17), ts, nt, np.inf))
+    np.testing.assert_array_equal(xp[:, 1:101, 1:4, 1:18], x)
+    assert xp.shape == (2,) + Dshape and np.isinf(xp).sum() == xp.size - x.size
+
+
+@st.composite
+def tiled_problem(draw):
+    """3-D grids of several tiles (tiles of 2-8 cells, shapes not multiples of them), 6-,
+    18- and 26-connected, inf edges, any start and goal."""
+    conn = draw(st.sampled_from([6, 18, 26]))
+    shape = draw(st.sampled_from([(7, 5, 9), (4, 9, 6)] if not ON_GPU else
+                                 [(7, 5, 9), (4, 9, 6), (13, 11, 17), (30, 9, 21)]))  # fmt: skip
+    tile = draw(st.sampled_from([(2, 2, 4), (4, 4, 8)] if not ON_GPU else [(2, 2, 4), (8, 8, 16)]))
+    local = draw(st.sampled_from([1, 2, 4]))
+    seed = draw(st.integers(0, 2**31 - 1))
+    p_inf = draw(st.sampled_from([0.0, 0.3, 0.6]))
+    rng = np.random.default_rng(seed)
+    offsets = ojax.grid_offsets(3, conn)
+    lengths = np.linalg.norm(offsets, axis=1).reshape(-1, 1, 1, 1)
+    cost = lengths * rng.uniform(1.0, 2.0, (len(offsets),) + shape)
+    cost[rng.random(cost.shape) < p_inf] = np.inf
+    start = np.array([int(rng.integers(0, n)) for n in shape])
+    goal = np.array([int(rng.integers(0, n)) for n in shape])
+    return cost, offsets, start, goal, tile, local
+
+
+@settings(max_examples=25 if ON_GPU else 5, deadline=None)
+@given(tiled_problem(), st.booleans())
+def test_tiled_matches_scipy(problem, use_heuristic):
+    """Optimum and a valid optimal path, with and without the (admissible: cost >= step
+    length) octile heuristic, for tiles of several sizes and 1-4 sweeps per round."""
+    cost, offsets, start, goal, tile, local = problem
+    h = octile if (use_heuristic and len(offsets) == 26) else None
+    ref = scipy_cost(cost, offsets, start, goal)
+    r = ojax.shortest_path(cost, offsets, start, goal, h, engine="tiled", tile=tile, local=local)
+    assert_optimal(r, ref, cost, offsets, start, goal)
+
+
+def test_tiled_unreachable_float32_and_vmap():
+    """A walled-off goal is not found (bounded); float32 == float64 to float32; vmap over
+    cost arrays == one at a time (rounds too)."""
+    rng = np.random.default_rng(5)
+    offsets = ojax.grid_offsets(3, 26)
+    lengths = np.linalg.norm(offsets, axis=1).reshape(-1, 1, 1, 1)
+    costs = lengths * rng.uniform(1.0, 2.0, (2, 26, 6, 7, 5))
+    s, g = jnp.array([0, 6, 0]), jnp.array([5, 0, 4])
+
+    def solve(c):
+        return ojax.shortest_path(c, offsets, s, g, engine="tiled", tile=(2, 4, 4), max_len=40)
+
+    one = [solve(c) for c in costs]
+    batch = jax.vmap(solve)(jnp.asarray(costs))
+    for i, r in enumerate(one):
+        np.testing.assert_allclose(float(r.cost), scipy_cost(costs[i], offsets, s, g), rtol=1e-12)
+        assert float(batch.cost[i]) == float(r.cost) and int(batch.rounds[i]) == int(r.rounds)
+        np.testing.assert_array_equal(np.asarray(batch.path[i]), np.asarray(r.path))
+    r32 = solve(jnp.asarray(costs[0], jnp.float32))
+    assert r32.cost.dtype == jnp.float32
+    np.testing.assert_allclose(float(r32.cost), float(one[0].cost), rtol=1e-6)
+    walled = costs[0].copy()
+    walled[:, 4:, :, :] = np.inf  # no move starts at x >= 4, so none enters x = 5 either
+    walled[:, 3] = np.inf
+    r = solve(walled)
+    assert not bool(r.found) and np.isinf(float(r.cost)) and int(r.length) == 0
+
+
+@pytest.mark.parametrize(
+    "kwargs,field",
+    [
+        ({"tile": (8, 6, 16)}, "tile"),
+        ({"local": 0}, "local"),
+        ({"offsets": ojax.grid_offsets(2, 8), "shape": (5, 5)}, "3-D"),
+        ({"offsets": np.array([[2, 0, 0], [0, 1, 0]]), "shape": (5, 5, 5)}, "3-D"),
+    ],
+)
+def test_tiled_bad_input_raises(kwargs, field):
+    kwargs = dict(kwargs)
+    offsets = kwargs.pop("offsets", ojax.grid_offsets(3, 6))
+    shape = kwargs.pop("shape", (4, 4, 4))
+    cost = np.ones((len(offsets),) + shape)
+    z = np.zeros(len(shape), int)
+    with pytest.raises(ValueError, match=field):
+        ojax.shortest_path(cost, offsets, z, z + 1, engine="tiled", **kwargs)
