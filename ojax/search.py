@@ -308,6 +308,9 @@ def _sp_bwd(static, saved, g):
 
 
 _shortest_path_vjp.defvjp(_sp_fwd, _sp_bwd)
+# called eagerly, a custom_vjp function is re-traced on every call (about 1 ms of Python);
+# under jit the call is one cached dispatch, and grad still sees the custom rule
+_solve = jax.jit(_shortest_path_vjp, static_argnums=4)
 
 
 @functools.partial(jax.jit, static_argnums=(0, 1))
@@ -499,7 +502,7 @@ def shortest_path(
         offs_in[0, 0] = 1
     offs_t = tuple(tuple(int(v) for v in o) for o in offs_in)
     static = (offs_t, max_len, int(inner), extract, eng)
-    res = _shortest_path_vjp(cost_in, jnp.asarray(start), jnp.asarray(goal), h, static)
+    res = _solve(cost_in, jnp.asarray(start), jnp.asarray(goal), h, static)
     # (under an outer jit even a closed-over constant's check is traced: skip it then)
     if _concrete(bad_cost) is not None and bool(bad_cost):
         raise ValueError("edge_cost must be >= 0 or inf (valid range [0, inf]); got negative/NaN")
