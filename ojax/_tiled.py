@@ -96,55 +96,76 @@ def _reduce_sides(ch: Array, ts) -> list:
     return out  # C order over (dx, dy, dz) in (-1, 0, 1)^3, as _SIDES
 
 
-def _round_kernel(offsets, ts, shape, local, has_h, barrier):
-    """The kernel of one round (see the module docstring), for static moves and tiles."""
+def _round_kernel(offsets, ts, shape, local, has_h, barrier, B, h_per_member=False):
+    """The kernel of one round (see the module docstring), for static moves and tiles, and
+    B members (start/goal pairs) that share the costs: a tile's costs are loaded once,
+    then each member active in the tile runs its sweeps."""
     TX, TY, TZ = ts
     X, Y, Z = shape
 
     def kernel(*refs):
         if has_h:
-            act_ref, goal_ref, cost_ref, h_ref, _, D, F = refs
+            any_ref, act_ref, goal_ref, cost_ref, h_ref, _, D, F = refs
         else:
-            act_ref, goal_ref, cost_ref, _, D, F = refs
+            any_ref, act_ref, goal_ref, cost_ref, _, D, F = refs
         i, j, l = pl.program_id(0), pl.program_id(1), pl.program_id(2)
-        active = act_ref[i, j, l] != 0
+        x0, y0, z0 = i * TX, j * TY, l * TZ  # tile origin (grid coordinates)
 
-        @pl.when(active)
-        def _run():
-            x0, y0, z0 = i * TX, j * TY, l * TZ  # tile origin (grid coordinates)
+        def win(ref, lead, dx, dy, dz):  # the tile's window shifted by (dx, dy, dz)
+            return ref[
+                lead + (pl.ds(x0 + 1 + dx, TX), pl.ds(y0 + 1 + dy, TY), pl.ds(z0 + 1 + dz, TZ))
+            ]
 
-            def win(ref_or_view, dx, dy, dz):  # window at padded origin + 1 - o
-                return ref_or_view[
-                    pl.ds(x0 + 1 + dx, TX), pl.ds(y0 + 1 + dy, TY), pl.ds(z0 + 1 + dz, TZ)
-                ]
+        def zero_flags(b):
+            for s in range(len(_SIDES)):
+                F[b, i, j, l, s] = jnp.int32(0)
 
+        def member(b, cin, inside):
+            b = jnp.asarray(b, jnp.int32)  # a traced index (the store's view needs one)
+
+            @pl.when(act_ref[b, i, j, l] != 0)
+            def _run():
+                hb = (b,) if h_per_member else (0,)
+                hh = win(h_ref, hb, 0, 0, 0) if has_h else 0
+                ub = D[b, goal_ref[b, 0], goal_ref[b, 1], goal_ref[b, 2]]
+                ch = jnp.zeros(ts, jnp.int32)
+                for _ in range(local):
+                    old = win(D, (b,), 0, 0, 0)
+                    best = old
+                    for k, o in enumerate(offsets):  # source v - o_k of move k into v
+                        best = jnp.minimum(best, win(D, (b,), -o[0], -o[1], -o[2]) + cin[k])
+                    dec = inside & (best < old)
+                    at = (b, pl.ds(x0 + 1, TX), pl.ds(y0 + 1, TY), pl.ds(z0 + 1, TZ))
+                    _store(D.at[at], best, dec)
+                    ch = jnp.maximum(ch, (dec & (best + hh < ub)).astype(jnp.int32))
+                    if barrier:  # the next sweep reads this one's labels (whole tile)
+                        _barrier()
+                for s, v in enumerate(_reduce_sides(ch, ts)):
+                    F[b, i, j, l, s] = v
+
+            @pl.when(act_ref[b, i, j, l] == 0)
+            def _idle():
+                zero_flags(b)
+
+        @pl.when(any_ref[i, j, l] != 0)
+        def _tile():
             xs = x0 + lax.broadcasted_iota(jnp.int32, ts, 0)
             ys = y0 + lax.broadcasted_iota(jnp.int32, ts, 1)
             zs = z0 + lax.broadcasted_iota(jnp.int32, ts, 2)
             inside = (xs < X) & (ys < Y) & (zs < Z)
-            cin = [win(cost_ref.at[k], -o[0], -o[1], -o[2]) for k, o in enumerate(offsets)]
-            hh = win(h_ref, 0, 0, 0) if has_h else None
-            ub = D[goal_ref[0], goal_ref[1], goal_ref[2]]
-            ch = jnp.zeros(ts, jnp.int32)
-            for _ in range(local):
-                old = win(D, 0, 0, 0)
-                best = old
-                for k, o in enumerate(offsets):
-                    best = jnp.minimum(best, win(D, -o[0], -o[1], -o[2]) + cin[k])
-                dec = inside & (best < old)
-                win_ref = D.at[pl.ds(x0 + 1, TX), pl.ds(y0 + 1, TY), pl.ds(z0 + 1, TZ)]
-                _store(win_ref, best, dec)
-                counts = dec & ((best + hh < ub) if has_h else (best < ub))
-                ch = jnp.maximum(ch, counts.astype(jnp.int32))
-                if barrier:
-                    _barrier()
-            for s, v in enumerate(_reduce_sides(ch, ts)):
-                F[i, j, l, s] = v
+            # incoming cost of v by move k: the outgoing cost at v - o_k, loaded once
+            cin = [win(cost_ref, (k,), -o[0], -o[1], -o[2]) for k, o in enumerate(offsets)]
+            if B == 1:
+                member(0, cin, inside)
+            else:
+                lax.fori_loop(0, B, lambda b, c: (member(b, cin, inside), c)[1], 0)
 
-        @pl.when(jnp.logical_not(active))
+        @pl.when(any_ref[i, j, l] == 0)
         def _skip():
-            for s in range(len(_SIDES)):
-                F[i, j, l, s] = jnp.int32(0)
+            if B == 1:
+                zero_flags(0)
+            else:
+                lax.fori_loop(0, B, lambda b, c: (zero_flags(b), c)[1], 0)
 
     return kernel
 
@@ -162,11 +183,12 @@ def _barrier():
 
 
 def _spread(F: Array) -> Array:
-    """(nx, ny, nz, 27) side flags -> (nx, ny, nz) int32 activity of the next round:
-    act[t] = OR over sides s of F[t - delta_s, s]."""
-    act = jnp.zeros(F.shape[:3], jnp.int32)
+    """([B,] nx, ny, nz, 27) side flags -> ([B,] nx, ny, nz) int32 activity of the next
+    round: act[t] = OR over sides s of F[t - delta_s, s]."""
+    lead = (0,) * (F.ndim - 4)
+    act = jnp.zeros(F.shape[:-1], jnp.int32)
     for s, delta in enumerate(_SIDES):
-        act = jnp.maximum(act, _shift(F[..., s], delta, 0))
+        act = jnp.maximum(act, _shift(F[..., s], lead + delta, 0))
     return act
 
 
@@ -184,15 +206,17 @@ def relax_tiled(
     num_warps: int = 4,
     interpret: bool | None = None,
 ):
-    """Tiled label correcting for one problem (see the module docstring).
+    """Tiled label correcting for one problem, or B problems sharing the costs (see the
+    module docstring).
 
     Arguments:
         cost: (K, X, Y, Z) outgoing costs (inf = no edge; moves leaving the grid are
             ignored).
-        h: () or (X, Y, Z) admissible heuristic (only used to prune activity).
-        start, goal: (3,) int32 grid points (inside the grid).
+        h: () or (X, Y, Z) admissible heuristic, or (B, X, Y, Z) one per member (only
+            used to prune activity).
+        start, goal: (3,) int32 grid points (inside the grid), or (B, 3) for B members.
         shape: static grid shape; offsets: static unit moves (:func:`supports_tiled`).
-        valid_start: () bool; False leaves every label inf.
+        valid_start: () or (B,) bool; False leaves every label of the member inf.
         tile: static tile shape (powers of two; clipped to the grid).
         local: static Gauss-Seidel sweeps per active tile and round.
         unroll: static rounds per loop iteration (one host sync each on a GPU; a round
@@ -201,42 +225,48 @@ def relax_tiled(
         interpret: run the kernel in Pallas's interpreter (default: on the CPU).
 
     Returns:
-        (labels (X, Y, Z), rounds run () int32, tight predecessors (X, Y, Z) int8 with
-        -1 where no finite candidate exists).
+        (labels ([B,] X, Y, Z), rounds run ([B],) int32, tight predecessors ([B,] X, Y, Z)
+        int8 with -1 where no finite candidate exists); the B axis only for batched
+        ``start``.
     """
     if interpret is None:
         interpret = jax.default_backend() == "cpu"
+    batched = jnp.ndim(start) == 2
+    start = jnp.asarray(start, jnp.int32).reshape(-1, 3)
+    goal = jnp.asarray(goal, jnp.int32).reshape(-1, 3)
+    B = start.shape[0]
+    valid_start = jnp.broadcast_to(jnp.asarray(valid_start), (B,))
     ts, nt, Dshape = tile_geometry(shape, tile)
     dtype = cost.dtype
     N = math.prod(shape)
     has_h = h.ndim > 0
     cost_p = _pad(cost, shape, ts, nt, jnp.inf)
-    h_p = _pad(h.astype(dtype), shape, ts, nt, 0) if has_h else None
-    start = jnp.asarray(start, jnp.int32)
-    goal_p = jnp.asarray(goal, jnp.int32) + 1
+    h_p = _pad(h.astype(dtype).reshape((-1,) + tuple(shape)), shape, ts, nt, 0) if has_h else None
 
-    D0 = jnp.full(Dshape, jnp.inf, dtype)
-    D0 = D0.at[tuple(start + 1)].set(jnp.where(valid_start, 0.0, jnp.inf).astype(dtype))
+    members = jnp.arange(B)
+    D0 = jnp.full((B,) + Dshape, jnp.inf, dtype)
+    at = (members,) + tuple((start + 1).T)
+    D0 = D0.at[at].set(jnp.where(valid_start, 0.0, jnp.inf).astype(dtype))
     # the start's label "changed" before round 0: its tile and all tiles around it
-    seed = (
-        jnp.zeros(nt, jnp.int32)
-        .at[tuple(start // jnp.asarray(ts, jnp.int32))]
-        .set(valid_start.astype(jnp.int32))
+    seed = jnp.zeros((B,) + nt, jnp.int32)
+    seed = seed.at[(members,) + tuple((start // jnp.asarray(ts, jnp.int32)).T)].set(
+        valid_start.astype(jnp.int32)
     )
-    act0 = _spread(jnp.broadcast_to(seed[..., None], nt + (len(_SIDES),)))
+    act0 = _spread(jnp.broadcast_to(seed[..., None], seed.shape + (len(_SIDES),)))
 
-    kernel = _round_kernel(offsets, ts, shape, int(local), has_h, barrier=not interpret)
+    hpm = has_h and h_p.shape[0] > 1
+    kernel = _round_kernel(offsets, ts, shape, int(local), has_h, not interpret, B, hpm)
     extra = {}
     if not interpret:
         from jax.experimental.pallas import triton as plt
 
         extra["compiler_params"] = plt.CompilerParams(num_warps=int(num_warps), num_stages=1)
-    d_index = 4 if has_h else 3
+    d_index = 5 if has_h else 4
     call = pl.pallas_call(
         kernel,
         out_shape=(
-            jax.ShapeDtypeStruct(Dshape, dtype),
-            jax.ShapeDtypeStruct(nt + (len(_SIDES),), jnp.int32),
+            jax.ShapeDtypeStruct((B,) + Dshape, dtype),
+            jax.ShapeDtypeStruct((B,) + nt + (len(_SIDES),), jnp.int32),
         ),
         grid=nt,
         input_output_aliases={d_index: 0},
@@ -244,24 +274,25 @@ def relax_tiled(
         name="ojax_relax_tiles",
         **extra,
     )
-    consts = (goal_p, cost_p) + ((h_p,) if has_h else ())
+    consts = (goal + 1, cost_p) + ((h_p,) if has_h else ())
 
     def body(state):
         D, act, rounds = state
         for _ in range(unroll):
-            ran = jnp.any(act != 0)
-            D, F = call(act, *consts, D)
+            ran = jnp.any(act != 0, axis=(1, 2, 3))
+            D, F = call(jnp.max(act, axis=0), act, *consts, D)
             rounds = rounds + ran.astype(jnp.int32)
             act = _spread(F)
         return D, act, rounds
 
     def cond(state):
-        return jnp.any(state[1] != 0) & (state[2] < N + 1)
+        return jnp.any(state[1] != 0) & jnp.all(state[2] < N + 1)
 
-    D, _, rounds = lax.while_loop(cond, body, (D0, act0, jnp.int32(0)))
-    pad = (1, 1, 1)
-    wins = _windows(offsets, pad, shape)
-    cands = (D[w] + cost_p[k][w] for k, w in enumerate(wins))
-    pred = _first_argmin(cands, tuple(shape), dtype, len(offsets))
-    labels = D[tuple(slice(1, 1 + n) for n in shape)]
+    D, _, rounds = lax.while_loop(cond, body, (D0, act0, jnp.zeros(B, jnp.int32)))
+    wins = [(slice(None),) + w for w in _windows(offsets, (1, 1, 1), shape)]
+    cands = (D[w] + cost_p[k][w[1:]] for k, w in enumerate(wins))
+    pred = _first_argmin(cands, (B,) + tuple(shape), dtype, len(offsets))
+    labels = D[(slice(None),) + tuple(slice(1, 1 + n) for n in shape)]
+    if not batched:
+        return labels[0], rounds[0], pred[0]
     return labels, rounds, pred

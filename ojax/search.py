@@ -178,6 +178,16 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
                 return one(*(next(it) if b else a for a, b in zip(args, in_batched, strict=True)))
 
             return lax.map(member, xs), (True, True, True)
+        if tiled and not c_b:  # pairs sharing the costs: one kernel, costs loaded once per tile
+            _, tile, local, unroll, warps = engine
+            B = axis_size
+            S = s if in_batched[4] else jnp.broadcast_to(s, (B, len(shape)))
+            gfb = gf if g_b else jnp.broadcast_to(gf, (B,))
+            G = jnp.stack(jnp.unravel_index(gfb, shape), -1).astype(jnp.int32)
+            d0b = d0 if d_b else jnp.broadcast_to(d0, (B,) + d0.shape)
+            valid = d0b[(jnp.arange(B),) + tuple(S.T)] == 0
+            out = relax_tiled(c, h, S, G, shape, offsets, valid, tile, local, unroll, warps)
+            return out, (True, True, True)
         if c_b:  # different costs per member: nothing to share
             axes = tuple(0 if b else None for b in in_batched)
             return jax.vmap(one, in_axes=axes)(c, h, d0, gf, s), (True, True, True)

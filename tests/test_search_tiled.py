@@ -112,8 +112,26 @@ def test_tiled_unreachable_float32_and_vmap():
     batch = jax.vmap(solve)(jnp.asarray(costs))
     for i, r in enumerate(one):
         np.testing.assert_allclose(float(r.cost), scipy_cost(costs[i], offsets, s, g), rtol=1e-12)
-        assert float(batch.cost[i]) == float(r.cost) and int(batch.rounds[i]) == int(r.rounds)
+        assert float(batch.cost[i]) == float(r.cost)
         np.testing.assert_array_equal(np.asarray(batch.path[i]), np.asarray(r.path))
+        # on a GPU the tiles of a round race (labels are read while being lowered), so
+        # the round count may differ from run to run; the interpreter is sequential
+        assert ON_GPU or int(batch.rounds[i]) == int(r.rounds)
+    # pairs sharing the costs: one kernel for all members (costs loaded once per tile)
+    S = jnp.array([[0, 6, 0], [5, 0, 4], [2, 3, 1]])
+    G = jnp.array([[5, 0, 4], [0, 0, 0], [2, 3, 1]])
+
+    def pair(s, g, h=None):
+        return ojax.shortest_path(costs[1], offsets, s, g, h, engine="tiled", tile=(2, 4, 4))
+
+    for h in (None, octile):
+        pb = jax.vmap(lambda s, g, h=h: pair(s, g, h))(S, G)
+        for i in range(len(S)):
+            ref = scipy_cost(costs[1], offsets, np.asarray(S[i]), np.asarray(G[i]))
+            r = pair(S[i], G[i], h)
+            assert float(pb.cost[i]) == float(r.cost)
+            np.testing.assert_allclose(float(r.cost), ref, rtol=1e-12)
+            np.testing.assert_array_equal(np.asarray(pb.path[i]), np.asarray(r.path))
     r32 = solve(jnp.asarray(costs[0], jnp.float32))
     assert r32.cost.dtype == jnp.float32
     np.testing.assert_allclose(float(r32.cost), float(one[0].cost), rtol=1e-6)

@@ -161,6 +161,11 @@ def tiled(argv) -> dict:
     out["relax_pairs64_vmap_ms"] = T(lambda: vrelax(S, G), r=3)
     pairs = jax.jit(jax.vmap(lambda s, g: ojax.shortest_path(c, offs, s, g, max_len=L)))
     out["pairs64_default_ms"] = T(lambda: pairs(S, G), r=3)
+    pd = jax.jit(
+        jax.vmap(lambda s, g: ojax.shortest_path(c, offs, s, g, max_len=L, engine="dense"))
+    )
+    out["pairs64_dense_ms"] = T(lambda: pd(S, G), r=3)
+    out["pairs64_exact"] = bool(jnp.all(pairs(S, G).cost == pd(S, G).cost))
     one = jax.jit(lambda s, g: ojax.shortest_path(c, offs, s, g, max_len=L))
     out["pairs_one_x8_ms"] = T(lambda: [one(S[i], G[i]) for i in range(8)], r=3)
     print("pairs", {k: v for k, v in out.items() if "pair" in k}, flush=True)
