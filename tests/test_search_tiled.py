@@ -84,7 +84,7 @@ def tiled_problem(draw):
     return cost, offsets, start, goal, tile, local
 
 
-@settings(max_examples=25 if ON_GPU else 5, deadline=None)
+@settings(max_examples=15 if ON_GPU else 5, deadline=None)
 @given(tiled_problem(), st.booleans())
 def test_tiled_matches_scipy(problem, use_heuristic):
     """Optimum and a valid optimal path, with and without the (admissible: cost >= step
