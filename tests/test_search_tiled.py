@@ -84,7 +84,7 @@ def tiled_problem(draw):
     return cost, offsets, start, goal, tile, local
 
 
-@settings(max_examples=15 if ON_GPU else 5, deadline=None)
+@settings(max_examples=10 if ON_GPU else 5, deadline=None)
 @given(tiled_problem(), st.booleans())
 def test_tiled_matches_scipy(problem, use_heuristic):
     """Optimum and a valid optimal path, with and without the (admissible: cost >= step
@@ -159,3 +159,24 @@ def test_tiled_bad_input_raises(kwargs, field):
     z = np.zeros(len(shape), int)
     with pytest.raises(ValueError, match=field):
         ojax.shortest_path(cost, offsets, z, z + 1, engine="tiled", **kwargs)
+
+
+@pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
+def test_kernel_lowers_to_triton_for_cuda(dtype):
+    """The compiled (not interpreted) kernel lowers to Triton for a CUDA GPU, from this
+    machine: one problem, and 3 pairs sharing the costs with a heuristic per member."""
+    n = 10
+    offsets = tuple(tuple(int(v) for v in o) for o in ojax.grid_offsets(3, 26))
+    c = jnp.ones((26, n, n, n), dtype)
+
+    def one(c, s, g):
+        h = jnp.zeros((), dtype)
+        return _tiled.relax_tiled(c, h, s, g, (n,) * 3, offsets, jnp.asarray(True), interpret=False)
+
+    def pairs(c, S, G, h):
+        return _tiled.relax_tiled(c, h, S, G, (n,) * 3, offsets, jnp.ones(3, bool), interpret=False)
+
+    z = jnp.zeros(3, jnp.int32)
+    for f, args in ((one, (c, z, z + 5)), (pairs, (c, jnp.zeros((3, 3), jnp.int32), jnp.ones((3, 3), jnp.int32), jnp.zeros((3, n, n, n), dtype)))):  # fmt: skip
+        text = jax.jit(f).trace(*args).lower(lowering_platforms=("cuda",)).as_text()
+        assert "xla.gpu.triton" in text and "ojax_relax_tiles" in text

@@ -136,9 +136,8 @@ def tiled(argv) -> dict:
     out["dense_ms"] = T(lambda: f(c, s, g), r=5)
     ref = float(f(c, s, g).cost)
     print("dense", out["dense_ms"], flush=True)
-    variants = [((8, 8, 16), m, 2, 4) for m in (1, 2, 4, 8)]
-    variants += [((4, 8, 32), 4, 2, 4), ((8, 8, 8), 4, 2, 4), ((4, 4, 32), 4, 2, 4)]
-    variants += [((8, 8, 16), 4, 4, 4), ((8, 8, 16), 4, 2, 8), ((16, 8, 16), 4, 2, 8)]
+    variants = [((8, 8, 16), m, 2, 4) for m in (4, 2, 8)]
+    variants += [((4, 8, 32), 4, 2, 4), ((8, 8, 16), 4, 4, 4), ((8, 8, 16), 4, 2, 8)]
     for tile, m, u, w in variants:
         name = f"tiled_{'x'.join(map(str, tile))}_l{m}_u{u}_w{w}"
         try:
