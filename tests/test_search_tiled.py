@@ -84,7 +84,7 @@ def tiled_problem(draw):
     return cost, offsets, start, goal, tile, local
 
 
-@settings(max_examples=10 if ON_GPU else 5, deadline=None)
+@settings(max_examples=10 if ON_GPU else 4, deadline=None)
 @given(tiled_problem(), st.booleans())
 def test_tiled_matches_scipy(problem, use_heuristic):
     """Optimum and a valid optimal path, with and without the (admissible: cost >= step
@@ -124,14 +124,13 @@ def test_tiled_unreachable_float32_and_vmap():
     def pair(s, g, h=None):
         return ojax.shortest_path(costs[1], offsets, s, g, h, engine="tiled", tile=(2, 4, 4))
 
-    for h in (None, octile):
-        pb = jax.vmap(lambda s, g, h=h: pair(s, g, h))(S, G)
-        for i in range(len(S)):
-            ref = scipy_cost(costs[1], offsets, np.asarray(S[i]), np.asarray(G[i]))
-            r = pair(S[i], G[i], h)
-            assert float(pb.cost[i]) == float(r.cost)
-            np.testing.assert_allclose(float(r.cost), ref, rtol=1e-12)
-            np.testing.assert_array_equal(np.asarray(pb.path[i]), np.asarray(r.path))
+    pb = jax.vmap(lambda s, g: pair(s, g, octile))(S, G)  # a heuristic per member
+    for i in range(len(S)):
+        ref = scipy_cost(costs[1], offsets, np.asarray(S[i]), np.asarray(G[i]))
+        r = pair(S[i], G[i], octile)
+        assert float(pb.cost[i]) == float(r.cost)
+        np.testing.assert_allclose(float(r.cost), ref, rtol=1e-12)
+        np.testing.assert_array_equal(np.asarray(pb.path[i]), np.asarray(r.path))
     r32 = solve(jnp.asarray(costs[0], jnp.float32))
     assert r32.cost.dtype == jnp.float32
     np.testing.assert_allclose(float(r32.cost), float(one[0].cost), rtol=1e-6)

@@ -110,10 +110,10 @@ def main(argv) -> dict:
 
 
 def tiled(argv) -> dict:
-    """The tiled engine (:mod:`ojax._tiled`): tile shapes, sweeps per round, rounds per
-    loop iteration, warps; 64 cost arrays and 64 pairs (vmapped relaxation against the
-    dense trailing-axis batch); the public call. ``argv = [n, OUT.json, "tiled"]``."""
-    from ojax._tiled import relax_tiled
+    """The tiled engine (:mod:`ojax._tiled`): tile shapes and sweeps per round (with
+    ``more``: rounds per loop iteration, warps); 64 pairs in one kernel against the dense
+    trailing-axis batch (same costs?); the public call.
+    ``argv = [n, OUT.json, "tiled", ["more"]]``."""
     from ojax.chunkstore import save_json_atomic
 
     n = int(argv[0])
@@ -136,8 +136,9 @@ def tiled(argv) -> dict:
     out["dense_ms"] = T(lambda: f(c, s, g), r=5)
     ref = float(f(c, s, g).cost)
     print("dense", out["dense_ms"], flush=True)
-    variants = [((8, 8, 16), m, 2, 4) for m in (4, 2, 8)]
-    variants += [((4, 8, 32), 4, 2, 4), ((8, 8, 16), 4, 4, 4), ((8, 8, 16), 4, 2, 8)]
+    variants = [((8, 8, 16), 4, 2, 4), ((8, 8, 16), 2, 2, 4), ((4, 8, 32), 4, 2, 4)]
+    if len(argv) > 3 and argv[3] == "more":
+        variants += [((8, 8, 16), 8, 2, 4), ((8, 8, 16), 4, 4, 4), ((8, 8, 16), 4, 2, 8)]
     for tile, m, u, w in variants:
         name = f"tiled_{'x'.join(map(str, tile))}_l{m}_u{u}_w{w}"
         try:
@@ -153,11 +154,6 @@ def tiled(argv) -> dict:
     rng = np.random.default_rng(4)
     S = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
     G = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
-    ok = jnp.asarray(True)
-    relax = jax.jit(lambda c, s, g: relax_tiled(c, h0, s, g, (n,) * 3, st, ok)[0][tuple(g)])
-    vrelax = jax.jit(jax.vmap(lambda s, g: relax_tiled(c, h0, s, g, (n,) * 3, st, ok)[0][tuple(g)]))
-    out["relax_one_pair_ms"] = T(lambda: [relax(c, S[i], G[i]) for i in range(8)], r=3)
-    out["relax_pairs64_vmap_ms"] = T(lambda: vrelax(S, G), r=3)
     pairs = jax.jit(jax.vmap(lambda s, g: ojax.shortest_path(c, offs, s, g, max_len=L)))
     out["pairs64_default_ms"] = T(lambda: pairs(S, G), r=3)
     pd = jax.jit(
@@ -169,17 +165,7 @@ def tiled(argv) -> dict:
     out["pairs_one_x8_ms"] = T(lambda: [one(S[i], G[i]) for i in range(8)], r=3)
     print("pairs", {k: v for k, v in out.items() if "pair" in k}, flush=True)
     save_json_atomic(argv[1], out)
-    lengths = jnp.asarray(np.linalg.norm(offs, axis=1), jnp.float32).reshape(1, -1, 1, 1, 1)
-    u = jax.random.uniform(jax.random.key(3), (64, len(offs), n, n, n), jnp.float32, 1, 2)
-    cs = jax.block_until_ready(lengths * u)
-    del u
-    fc = jax.jit(jax.vmap(lambda cc: ojax.shortest_path(cc, offs, S[0], G[0], max_len=L)))
-    f1 = jax.jit(lambda cc: ojax.shortest_path(cc, offs, S[0], G[0], max_len=L))
-    out["costs64_ms"] = T(lambda: fc(cs), r=3)
-    out["costs_one_x8_ms"] = T(lambda: [f1(cs[i]) for i in range(8)], r=3)
-    print("costs", out["costs64_ms"], out["costs_one_x8_ms"], flush=True)
     out["api_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g))
-    out["api_octile_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g, bs.octile))
     out["api_exact"] = float(ojax.shortest_path(c, offs, s, g).cost) == ref
     print(json.dumps(out, indent=1))
     save_json_atomic(argv[1], out)
