@@ -200,7 +200,7 @@ def relax_tiled(
     shape,
     offsets,
     valid_start: Array,
-    tile=(8, 8, 16),
+    tile=(4, 8, 32),
     local: int = 4,
     unroll: int = 2,
     num_warps: int = 4,

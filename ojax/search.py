@@ -8,14 +8,17 @@ the incoming costs ``cin[k][v] = cost_k[v - o_k]`` (one static window per move,
 gather-by-shift, no scatter). Steps run in a ``lax.while_loop`` until no label that can
 still matter changed, so the step count is the hop depth of the shortest-path tree
 around the goal, not the node count; it is bounded by the node count (after r steps
-every node whose shortest path has <= r hops is exact). Two engines relax one problem:
+every node whose shortest path has <= r hops is exact). Three engines relax one problem:
 
-* ``engine="blocks"`` (default, :mod:`ojax._blocks`): a step relaxes only the 8^3-cell
-  blocks that an edge from a changed label enters (about 13 full-grid passes of work
-  for a corner-to-corner search on a random 64^3 grid instead of 78).
-* ``engine="dense"`` (:mod:`ojax._dense`): every cell of a growing box around the start
-  per step (the box holds every node within S moves after S steps), checked every
-  ``inner`` steps; the steps write into a second label buffer (ping-pong).
+* ``engine="blocks"`` (CPU default, :mod:`ojax._blocks`): a step relaxes only the
+  8^3-cell blocks that an edge from a changed label enters (about 13 full-grid passes of
+  work for a corner-to-corner search on a random 64^3 grid instead of 78).
+* ``engine="tiled"`` (GPU default for 3-D grids with unit moves, :mod:`ojax._tiled`): one
+  Pallas/Triton kernel per round; an active tile loads its costs once and runs several
+  Gauss-Seidel sweeps on its cells (31 rounds instead of 128 dense steps on 100^3).
+* ``engine="dense"`` (:mod:`ojax._dense`; the default elsewhere): every cell of a growing
+  box around the start per step (the box holds every node within S moves after S
+  steps), checked every ``inner`` steps; the steps write into a second label buffer.
 
 A*-style pruning keeps exactness: with an admissible heuristic ``h`` (a lower bound of
 the remaining cost) and ``UB = d[goal]``, only label changes at nodes with
@@ -27,12 +30,13 @@ therefore relaxed with its final label. (Relaxing the edges of the other nodes t
 harmless: labels stay upper bounds.) The zero heuristic already ignores every node
 farther than the goal.
 
-Batches: on the CPU, block-sparse members run one after the other (``lax.map``). On
-accelerators (and with ``engine="dense"``), under ``vmap`` over start/goal pairs with
-shared costs the members become a trailing (fastest varying) axis of dense labels, so
-each step reads every cost once for the whole batch; a member's labels freeze at its
-own convergence, so its result equals the one-at-a-time result. Other batchings use the
-ordinary ``vmap``.
+Batches: on the CPU, block-sparse members run one after the other (``lax.map``). Under
+``vmap`` over start/goal pairs with shared costs, the tiled engine runs all members in
+one kernel per round (a tile's costs loaded once for all of them); the other engines off
+the CPU (and ``engine="dense"``) make the members a trailing (fastest varying) axis of
+dense labels, so each step reads every cost once for the whole batch; a member's labels
+freeze at its own convergence, so its result equals the one-at-a-time result. Other
+batchings use the ordinary ``vmap``.
 
 The path is read back from the final labels: each node's tight predecessor (argmin of
 ``d[p] + cost``) has a label no larger, so the chain from the goal costs at most
@@ -121,13 +125,16 @@ def grid_offsets(ndim: int, connectivity: int | None = None) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- helpers
 
+_DOUBLING_MAX_ROWS = 4096  # extract="auto": pointer doubling up to this many path rows
+
 
 def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None, engine=None):
     """Relax until no label that can still improve the goal changes (<= N + 1 rounds).
 
     One problem: edge_cost (K, *grid), h () or (*grid), d0 (*grid), goal (ndim,).
-    ``engine``: static ``("blocks", block, chunk, unroll, local)`` (:func:`ojax._blocks.relax_blocks`)
-    or None (dense steps, :func:`ojax._dense._relax`, with growing boxes if ``boxes``).
+    ``engine``: static ``("blocks", block, chunk, unroll, local)`` (:func:`ojax._blocks.relax_blocks`),
+    ``("tiled", tile, local, unroll, num_warps)`` (:func:`ojax._tiled.relax_tiled`) or None /
+    ``("dense",)`` (dense steps, :func:`ojax._dense._relax`, growing boxes if ``boxes``).
     Batches: on the CPU with the block-sparse engine the members run one after the
     other (``lax.map``). Otherwise, under ``vmap`` over start/goal pairs with shared
     costs the members run as one trailing batch axis of the dense :func:`_relax` (each
@@ -365,7 +372,7 @@ def shortest_path(
     engine: str = "auto",
     block: int = 8,
     chunk: int | None = None,
-    tile=(8, 8, 16),
+    tile=(4, 8, 32),
     local: int = 4,
 ) -> ShortestPath:
     """Exact shortest path between two grid points (Dijkstra optimum, A*-style pruning).
@@ -393,20 +400,21 @@ def shortest_path(
             active tile running ``local`` sweeps on its cells, :mod:`ojax._tiled`; 3-D
             grids with unit moves only; on the CPU it runs interpreted, for tests) or
             ``"auto"``: blocks on the CPU, tiled on a GPU where it applies, dense
-            otherwise. Batches of start/goal pairs sharing the costs run the dense
-            steps with the pairs as a trailing axis (costs read once) except on the CPU.
+            otherwise. Batches of start/goal pairs sharing the costs run in one tiled
+            kernel (tiled engine) or as a trailing axis of dense steps (costs read once
+            per step; blocks and dense engines off the CPU).
         block: cells per axis of a block (static, ``engine="blocks"``; default 8).
         chunk: blocks relaxed per gather (static; the rest of a step's list, fewer than
             ``chunk``, runs in gathers of ``chunk // 8``); default on CPU half the
             blocks, clipped to [16, 256]; 512 elsewhere.
         tile: cells per axis of a tile (static, ``engine="tiled"``; powers of two,
-            default (8, 8, 16)).
+            default (4, 8, 32), measured on an H100).
         local: Gauss-Seidel sweeps of an active tile per round (static,
             ``engine="tiled"``; default 4).
         extract: path read-back (static): ``"loop"`` (a sequential walk, 8 hops per
             loop iteration; best on CPU), ``"doubling"`` (pointer doubling, log2(N)
-            vectorized gathers, no per-hop loop) or ``"auto"`` (loop on CPU, doubling
-            elsewhere).
+            vectorized gathers for each of the ``max_len`` rows, no per-hop loop) or
+            ``"auto"`` (doubling on accelerators when ``max_len`` <= 4096, else loop).
 
     Returns:
         :class:`ShortestPath` (``cost``, ``path``, ``length``, ``found``, ...).
@@ -445,9 +453,7 @@ def shortest_path(
                 raise ValueError(f"{name} must be an int array of shape ({ndim},), got {p_np!r}")
             if np.any(p_np < 0) or np.any(p_np >= np.asarray(shape)):
                 raise ValueError(f"{name} must lie in the grid [0, {shape}), got {p_np}")
-    if extract == "auto":
-        extract = "loop" if jax.default_backend() == "cpu" else "doubling"
-    if extract not in ("loop", "doubling"):
+    if extract not in ("auto", "loop", "doubling"):
         raise ValueError(f"extract must be 'auto', 'loop' or 'doubling', got {extract!r}")
     if int(inner) < 1:
         raise ValueError(f"inner must be >= 1, got {inner}")
@@ -485,6 +491,11 @@ def shortest_path(
     max_len = N if max_len is None else int(max_len)
     if max_len < 1:
         raise ValueError(f"max_len must be >= 1, got {max_len}")
+    if extract == "auto":
+        # doubling assembles all max_len rows (log2 N gathers each): on an H100 0.25 ms
+        # faster than the walk at max_len 400, about 2.5 ms slower at the default 10^6
+        small = max_len <= _DOUBLING_MAX_ROWS
+        extract = "doubling" if jax.default_backend() != "cpu" and small else "loop"
     # internally ndim >= 2 (a trailing unit axis for 1-D grids), and no zero moves
     keep = np.any(offs_np != 0, axis=1)
     cost_in, offs_in = edge_cost, offs_np

@@ -224,6 +224,8 @@ def measure(gpu: bool = False, quick: bool = False, repeats: int = 5, on_section
         "cpu_count": os.cpu_count(),
         "dtype": "float32",
         "repeats": repeats,
+        # what engine="auto" picks for a 3-D 26-connected grid on this backend
+        "engine": {"cpu": "block-sparse", "gpu": "tiled"}.get(jax.default_backend(), "dense"),
     }
     runs = [
         ("single", lambda: bench_single(n_single, repeats, out, astar=not quick)),
@@ -259,9 +261,11 @@ def rows(out: dict) -> list[dict]:
 
     r = []
     s = out.get("single", {})
+    # the default engine of the record's backend (``engine`` in records from 12 Dec 2026 on)
+    engine = out.get("engine") or ("tiled" if out.get("backend") == "gpu" else "block-sparse")
     if "ojax_s" in s:
         for name, label in (
-            ("ojax", "block-sparse"),
+            ("ojax", f"{engine} engine"),
             ("ojax_astar_octile", "A*, octile heuristic"),
         ):
             if f"{name}_s" not in s:
