@@ -125,8 +125,6 @@ def grid_offsets(ndim: int, connectivity: int | None = None) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- helpers
 
-_DOUBLING_MAX_ROWS = 4096  # extract="auto": pointer doubling up to this many path rows
-
 
 def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None, engine=None):
     """Relax until no label that can still improve the goal changes (<= N + 1 rounds).
@@ -414,7 +412,7 @@ def shortest_path(
         extract: path read-back (static): ``"loop"`` (a sequential walk, 8 hops per
             loop iteration; best on CPU), ``"doubling"`` (pointer doubling, log2(N)
             vectorized gathers for each of the ``max_len`` rows, no per-hop loop) or
-            ``"auto"`` (doubling on accelerators when ``max_len`` <= 4096, else loop).
+            ``"auto"`` (loop on CPU, doubling elsewhere).
 
     Returns:
         :class:`ShortestPath` (``cost``, ``path``, ``length``, ``found``, ...).
@@ -491,11 +489,8 @@ def shortest_path(
     max_len = N if max_len is None else int(max_len)
     if max_len < 1:
         raise ValueError(f"max_len must be >= 1, got {max_len}")
-    if extract == "auto":
-        # doubling assembles all max_len rows (log2 N gathers each): on an H100 0.25 ms
-        # faster than the walk at max_len 400, about 2.5 ms slower at the default 10^6
-        small = max_len <= _DOUBLING_MAX_ROWS
-        extract = "doubling" if jax.default_backend() != "cpu" and small else "loop"
+    if extract == "auto":  # H100, 100^3: doubling 0.25 ms faster than the walk (400 rows)
+        extract = "loop" if jax.default_backend() == "cpu" else "doubling"
     # internally ndim >= 2 (a trailing unit axis for 1-D grids), and no zero moves
     keep = np.any(offs_np != 0, axis=1)
     cost_in, offs_in = edge_cost, offs_np
