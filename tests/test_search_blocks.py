@@ -109,13 +109,18 @@ def test_long_moves_need_thick_blocks():
         np.testing.assert_allclose(float(r.cost), ref, rtol=1e-12)
 
 
-def test_jit_vmap_and_float32_agree():
-    """jit == eager, vmap over cost arrays == loop, float32 == float64 (to float32)."""
-    rng = np.random.default_rng(5)
+def random_cost_batch(batch, seed=5):
+    """(offsets, costs (batch, 26, 6, 7, 5), start, goal): random 26-connected 3-D grids
+    with costs = step length x U[1, 2], and a start/goal pair across the grid."""
     offsets = ojax.grid_offsets(3, 26)
     lengths = np.linalg.norm(offsets, axis=1).reshape(-1, 1, 1, 1)
-    costs = lengths * rng.uniform(1.0, 2.0, (3, 26, 6, 7, 5))
-    s, g = jnp.array([0, 6, 0]), jnp.array([5, 0, 4])
+    costs = lengths * np.random.default_rng(seed).uniform(1.0, 2.0, (batch, 26, 6, 7, 5))
+    return offsets, costs, jnp.array([0, 6, 0]), jnp.array([5, 0, 4])
+
+
+def test_jit_vmap_and_float32_agree():
+    """jit == eager, vmap over cost arrays == loop, float32 == float64 (to float32)."""
+    offsets, costs, s, g = random_cost_batch(3)
 
     def solve(c):
         return ojax.shortest_path(c, offsets, s, g, engine="blocks", block=3, max_len=40)

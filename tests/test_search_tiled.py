@@ -16,6 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_search import assert_optimal, octile, scipy_cost
+from test_search_blocks import random_cost_batch
 
 import ojax
 from ojax import _tiled
@@ -99,11 +100,7 @@ def test_tiled_matches_scipy(problem, use_heuristic):
 def test_tiled_unreachable_float32_and_vmap():
     """A walled-off goal is not found (bounded); float32 == float64 to float32; vmap over
     cost arrays == one at a time (rounds too)."""
-    rng = np.random.default_rng(5)
-    offsets = ojax.grid_offsets(3, 26)
-    lengths = np.linalg.norm(offsets, axis=1).reshape(-1, 1, 1, 1)
-    costs = lengths * rng.uniform(1.0, 2.0, (2, 26, 6, 7, 5))
-    s, g = jnp.array([0, 6, 0]), jnp.array([5, 0, 4])
+    offsets, costs, s, g = random_cost_batch(2)
 
     def solve(c):
         return ojax.shortest_path(c, offsets, s, g, engine="tiled", tile=(2, 4, 4), max_len=40)
