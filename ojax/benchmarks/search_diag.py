@@ -136,9 +136,12 @@ def tiled(argv) -> dict:
     out["dense_ms"] = T(lambda: f(c, s, g), r=5)
     ref = float(f(c, s, g).cost)
     print("dense", out["dense_ms"], flush=True)
-    variants = [((8, 8, 16), 4, 2, 4), ((8, 8, 16), 2, 2, 4), ((4, 8, 32), 4, 2, 4)]
+    # (tile, sweeps per round, rounds per host sync, warps); H100, 12 Dec 2026: (8, 8, 16)
+    # 4 sweeps 5.33 ms, 2 sweeps 7.30 ms; (4, 8, 32) 4 sweeps 3.44 ms (the default)
+    variants = [((4, 8, 32), 4, 2, 4), ((8, 8, 16), 4, 2, 4)]
     if len(argv) > 3 and argv[3] == "more":
-        variants += [((8, 8, 16), 8, 2, 4), ((8, 8, 16), 4, 4, 4), ((8, 8, 16), 4, 2, 8)]
+        variants += [((4, 8, 32), 8, 2, 4), ((4, 8, 32), 4, 4, 4), ((4, 8, 32), 4, 2, 8)]
+        variants += [((8, 4, 32), 4, 2, 4), ((4, 4, 64), 4, 2, 4), ((2, 8, 32), 4, 2, 4)]
     for tile, m, u, w in variants:
         name = f"tiled_{'x'.join(map(str, tile))}_l{m}_u{u}_w{w}"
         try:
