@@ -100,8 +100,16 @@ def _round_kernel(offsets, ts, shape, local, has_h, barrier, B, h_per_member=Fal
     """The kernel of one round (see the module docstring), for static moves and tiles, and
     B members (start/goal pairs) that share the costs: a tile's costs are loaded once,
     then each member active in the tile runs its sweeps."""
+    from jax.experimental.pallas import triton as plt  # masked store, block barrier
+
     TX, TY, TZ = ts
     X, Y, Z = shape
+
+    def each_member(fn):  # fn(b) for b < B (a loop inside the kernel when B > 1)
+        if B == 1:
+            fn(0)
+        else:
+            lax.fori_loop(0, B, lambda b, c: (fn(b), c)[1], 0)
 
     def kernel(*refs):
         if has_h:
@@ -136,10 +144,10 @@ def _round_kernel(offsets, ts, shape, local, has_h, barrier, B, h_per_member=Fal
                         best = jnp.minimum(best, win(D, (b,), -o[0], -o[1], -o[2]) + cin[k])
                     dec = inside & (best < old)
                     at = (b, pl.ds(x0 + 1, TX), pl.ds(y0 + 1, TY), pl.ds(z0 + 1, TZ))
-                    _store(D.at[at], best, dec)
+                    plt.store(D.at[at], best, mask=dec)
                     ch = jnp.maximum(ch, (dec & (best + hh < ub)).astype(jnp.int32))
                     if barrier:  # the next sweep reads this one's labels (whole tile)
-                        _barrier()
+                        plt.debug_barrier()
                 for s, v in enumerate(_reduce_sides(ch, ts)):
                     F[b, i, j, l, s] = v
 
@@ -155,31 +163,13 @@ def _round_kernel(offsets, ts, shape, local, has_h, barrier, B, h_per_member=Fal
             inside = (xs < X) & (ys < Y) & (zs < Z)
             # incoming cost of v by move k: the outgoing cost at v - o_k, loaded once
             cin = [win(cost_ref, (k,), -o[0], -o[1], -o[2]) for k, o in enumerate(offsets)]
-            if B == 1:
-                member(0, cin, inside)
-            else:
-                lax.fori_loop(0, B, lambda b, c: (member(b, cin, inside), c)[1], 0)
+            each_member(lambda b: member(b, cin, inside))
 
         @pl.when(any_ref[i, j, l] == 0)
         def _skip():
-            if B == 1:
-                zero_flags(0)
-            else:
-                lax.fori_loop(0, B, lambda b, c: (zero_flags(b), c)[1], 0)
+            each_member(zero_flags)
 
     return kernel
-
-
-def _store(ref, val, mask):
-    from jax.experimental.pallas import triton as plt
-
-    plt.store(ref, val, mask=mask)
-
-
-def _barrier():
-    from jax.experimental.pallas import triton as plt
-
-    plt.debug_barrier()
 
 
 def _spread(F: Array) -> Array:

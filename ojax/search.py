@@ -135,9 +135,9 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     ``("dense",)`` (dense steps, :func:`ojax._dense._relax`, growing boxes if ``boxes``).
     Batches: on the CPU with the block-sparse engine the members run one after the
     other (``lax.map``). Otherwise, under ``vmap`` over start/goal pairs with shared
-    costs the members run as one trailing batch axis of the dense :func:`_relax` (each
-    cost read once per step for all of them); other batchings use the ordinary ``vmap``
-    of the one-problem solve.
+    costs the members run in one tiled kernel (tiled engine) or as one trailing batch
+    axis of the dense :func:`_relax` (each cost read once per step for all of them);
+    other batchings use the ordinary ``vmap`` of the one-problem solve.
 
     Returns the labels (upper bounds everywhere, exact at the goal), the steps run and
     the tight predecessors.

@@ -33,6 +33,16 @@ def T(f, r=7):
     return round(float(np.median(ts)) * 1e3, 3), round(first, 2)
 
 
+def _jit_search(offsets, max_len, h, engine, extract="doubling"):
+    """The jitted private search (no input checks, no custom VJP) for one engine tuple."""
+    return jax.jit(
+        lambda c, s, g: search._shortest_path_jit(
+            c, s, g, h, offsets=offsets, max_len=max_len, inner=8, extract=extract,
+            engine=engine,
+        )
+    )  # fmt: skip
+
+
 def main(argv) -> dict:
     """Run every timing; ``argv = [n, OUT.json]`` (both optional); returns the record."""
     from ojax.chunkstore import save_json_atomic
@@ -64,11 +74,7 @@ def main(argv) -> dict:
         engines = [e for e in engines if e[0] in keep]
     for name, eng in engines:
         for ext in ("doubling",) if quick else ("doubling", "loop"):
-            f = jax.jit(
-                lambda c, s, g, eng=eng, ext=ext: search._shortest_path_jit(
-                    c, s, g, h0, offsets=st, max_len=L, inner=8, extract=ext, engine=eng
-                )
-            )
+            f = _jit_search(st, L, h0, eng, ext)
             out[f"single_{name}_{ext}_ms"] = T(lambda f=f: f(c, s, g), r=5)
         r = f(c, s, g)
         out[f"single_{name}_steps"] = int(r.rounds)
@@ -125,14 +131,7 @@ def tiled(argv) -> dict:
     st = tuple(tuple(int(v) for v in o) for o in offs)
     L = 4 * n
 
-    def single(eng):
-        return jax.jit(
-            lambda c, s, g: search._shortest_path_jit(
-                c, s, g, h0, offsets=st, max_len=L, inner=8, extract="doubling", engine=eng
-            )
-        )
-
-    f = single(("dense",))
+    f = _jit_search(st, L, h0, ("dense",))
     out["dense_ms"] = T(lambda: f(c, s, g), r=5)
     ref = float(f(c, s, g).cost)
     print("dense", out["dense_ms"], flush=True)
@@ -145,7 +144,7 @@ def tiled(argv) -> dict:
     for tile, m, u, w in variants:
         name = f"tiled_{'x'.join(map(str, tile))}_l{m}_u{u}_w{w}"
         try:
-            f = single(("tiled", tile, m, u, w))
+            f = _jit_search(st, L, h0, ("tiled", tile, m, u, w))
             out[name + "_ms"] = T(lambda f=f: f(c, s, g), r=5)
             r = f(c, s, g)
             out[name + "_rounds"] = int(r.rounds)
