@@ -1,7 +1,9 @@
-"""Path read-back from tight predecessors: a bounded walk or pointer doubling."""
+"""Path read-back from tight predecessors: a bounded walk (an XLA loop or one GPU
+program) or pointer doubling."""
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import lax
@@ -70,3 +72,71 @@ def _backtrack_doubling(pred, off, start, goal, found, max_len):
     hops = jnp.where(at_start[-1], jnp.sum(~at_start), max_len).astype(jnp.int32)
     buf = jnp.stack(jnp.unravel_index(node, shape), -1).astype(jnp.int32).reshape(max_len, ndim)
     return hops, buf, reached & found
+
+
+def _backtrack_kernel(pred, off, start, goal, found, max_len, interpret=None):
+    """:func:`_backtrack` as one sequential walk inside a single Pallas program (Triton on
+    a GPU, the interpreter on the CPU): no host sync per hop, no pass over the grid.
+
+    Flat indices: a tight predecessor is inside the grid (its candidate was finite), so
+    ``u - o_k`` needs no wrap check. Zero-cost ties can make the chain cycle; Brent's
+    cycle detection (a checkpoint renewed at powers of two) stops such a walk after at
+    most about twice its cycle's entry plus length, so that the fallback takes over early.
+    """
+    from jax.experimental import pallas as pl
+
+    if interpret is None:
+        interpret = jax.default_backend() == "cpu"
+    shape = pred.shape
+    N = pred.size
+    strides = np.cumprod((1,) + shape[:0:-1])[::-1].astype(np.int64)
+    off_flat = (off.astype(jnp.int32) @ jnp.asarray(strides, jnp.int32)).astype(jnp.int32)
+    flat = [
+        jnp.ravel_multi_index(tuple(p), shape, mode="clip").astype(jnp.int32) for p in (start, goal)
+    ]
+    args = jnp.stack(flat + [jnp.asarray(found, jnp.int32)])
+
+    def kernel(pred_ref, off_ref, arg_ref, buf_in, buf_ref, out_ref):
+        del buf_in  # aliased with buf_ref
+        start_f, goal_f, ok = arg_ref[0], arg_ref[1], arg_ref[2] != 0
+
+        def cond(c):
+            node, steps, _, _, _, cyc = c
+            return ok & (node != start_f) & (steps < N) & ~cyc
+
+        def body(c):
+            node, steps, mark, power, lam, _ = c
+            k = pred_ref[node].astype(jnp.int32)
+            nxt = jnp.where(k < 0, node, node - off_ref[jnp.maximum(k, 0)])
+            buf_ref[jnp.minimum(steps + 1, max_len)] = nxt
+            renew = lam == power  # Brent: move the checkpoint, double the window
+            mark = jnp.where(renew, node, mark)
+            power = jnp.where(renew, power * 2, power)
+            lam = jnp.where(renew, 1, lam + 1)
+            return nxt, steps + 1, mark, power, lam, (nxt == mark) | (k < 0)
+
+        one, zero = jnp.int32(1), jnp.int32(0)
+        c0 = (goal_f, zero, jnp.int32(-1), one, one, jnp.bool_(False))
+        node, steps, *_ = lax.while_loop(cond, body, c0)
+        out_ref[0] = steps
+        out_ref[1] = (ok & (node == start_f)).astype(jnp.int32)
+
+    extra = {}
+    if not interpret:
+        from jax.experimental.pallas import triton as plt
+
+        extra["compiler_params"] = plt.CompilerParams(num_warps=1, num_stages=1)
+    buf0 = jnp.broadcast_to(flat[1], (max_len + 1,))
+    buf, out = pl.pallas_call(
+        kernel,
+        out_shape=(
+            jax.ShapeDtypeStruct((max_len + 1,), jnp.int32),
+            jax.ShapeDtypeStruct((2,), jnp.int32),
+        ),
+        input_output_aliases={3: 0},
+        interpret=interpret,
+        name="ojax_backtrack",
+        **extra,
+    )(pred.reshape(-1), off_flat, args, buf0)
+    coords = jnp.stack(jnp.unravel_index(buf[:max_len], shape), -1).astype(jnp.int32)
+    return out[0], coords, out[1] != 0

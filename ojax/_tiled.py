@@ -45,9 +45,20 @@ from jax.experimental import pallas as pl
 from ojax._dense import _first_argmin, _shift, _windows
 from ojax.design import Array
 
-__all__ = ["relax_tiled", "supports_tiled", "tile_geometry"]
+__all__ = ["relax_tiled", "supports_tiled", "tile_geometry", "tiled_options"]
 
 _SIDES = list(itertools.product((-1, 0, 1), repeat=3))  # displacement of each side flag
+
+
+_OPTIONS = ("tile", "local", "unroll", "num_warps", "reload", "grid_members", "fused", "cg")
+
+
+def tiled_options(engine) -> dict:
+    """Keyword arguments of :func:`relax_tiled` from an engine tuple
+    ``("tiled", tile, local, unroll, num_warps[, reload, grid_members, fused, cg])``."""
+    if len(engine) - 1 > len(_OPTIONS):
+        raise ValueError(f"a tiled engine tuple has at most {len(_OPTIONS) + 1} entries")
+    return dict(zip(_OPTIONS, engine[1:], strict=False))
 
 
 def supports_tiled(shape, offsets) -> bool:
@@ -96,14 +107,29 @@ def _reduce_sides(ch: Array, ts) -> list:
     return out  # C order over (dx, dy, dz) in (-1, 0, 1)^3, as _SIDES
 
 
-def _round_kernel(offsets, ts, shape, local, has_h, barrier, B, h_per_member=False):
+def _round_kernel(
+    offsets, ts, shape, local, has_h, barrier, B, h_per_member=False, *, reload=False,
+    grid_members=False, fused=False, own_costs=False, cg=False,
+):  # fmt: skip
     """The kernel of one round (see the module docstring), for static moves and tiles, and
-    B members (start/goal pairs) that share the costs: a tile's costs are loaded once,
-    then each member active in the tile runs its sweeps."""
-    from jax.experimental.pallas import triton as plt  # masked store, block barrier
+    B members (start/goal pairs) that share the costs.
+
+    ``grid_members``: one program per (tile, member), the members of a tile adjacent in
+    launch order (so their cost windows come from L2); else a tile's costs are loaded
+    once and its program loops over the members active in it. ``reload``: the cost
+    windows are read again in every sweep (from the caches) instead of being held in
+    registers for the round. ``fused``: the program derives its activity from the
+    previous round's side flags itself (no separate spread between rounds; needs
+    ``grid_members`` or B == 1) and records the round in a per-member counter.
+    ``own_costs``: member b reads cost array b (else all read array 0). ``cg``: labels
+    are read past the SM's L1 cache (from L2), so that a tile sees the labels that other
+    tiles write during the same round sooner.
+    """
+    from jax.experimental.pallas import triton as plt  # masked store, block barrier, atomics
 
     TX, TY, TZ = ts
     X, Y, Z = shape
+    per_program = grid_members or B == 1
 
     def each_member(fn):  # fn(b) for b < B (a loop inside the kernel when B > 1)
         if B == 1:
@@ -112,27 +138,54 @@ def _round_kernel(offsets, ts, shape, local, has_h, barrier, B, h_per_member=Fal
             lax.fori_loop(0, B, lambda b, c: (fn(b), c)[1], 0)
 
     def kernel(*refs):
-        if has_h:
-            any_ref, act_ref, goal_ref, cost_ref, h_ref, _, D, F = refs
+        refs = list(refs)
+        if fused:
+            r_ref, Fa = refs.pop(0), refs.pop(0)
+            any_ref = act_ref = None
         else:
-            any_ref, act_ref, goal_ref, cost_ref, _, D, F = refs
-        i, j, l = pl.program_id(0), pl.program_id(1), pl.program_id(2)
+            any_ref, act_ref = refs.pop(0), refs.pop(0)
+        goal_ref, cost_ref = refs.pop(0), refs.pop(0)
+        h_ref = refs.pop(0) if has_h else None
+        n_in = 3 if fused else 1  # aliased inputs (D [, Fb, R]), then the outputs
+        D, F = refs[n_in], refs[n_in + 1]
+        R = refs[n_in + 2] if fused else None
+        p0, j, l = pl.program_id(0), pl.program_id(1), pl.program_id(2)
+        i = p0 // B if grid_members else p0
         x0, y0, z0 = i * TX, j * TY, l * TZ  # tile origin (grid coordinates)
 
         def win(ref, lead, dx, dy, dz):  # the tile's window shifted by (dx, dy, dz)
-            return ref[
-                lead + (pl.ds(x0 + 1 + dx, TX), pl.ds(y0 + 1 + dy, TY), pl.ds(z0 + 1 + dz, TZ))
-            ]
+            at = lead + (pl.ds(x0 + 1 + dx, TX), pl.ds(y0 + 1 + dy, TY), pl.ds(z0 + 1 + dz, TZ))
+            if cg and ref is D and barrier:  # compiled kernel (the interpreter has no L1)
+                return plt.load(D.at[at], volatile=True)
+            return ref[at]
 
-        def zero_flags(b):
-            for s in range(len(_SIDES)):
-                F[b, i, j, l, s] = jnp.int32(0)
+        def cost_win(b, k, o):  # incoming cost of v by move k: the outgoing cost at v - o_k
+            return win(cost_ref, (b if own_costs else 0, k), -o[0], -o[1], -o[2])
 
-        def member(b, cin, inside):
+        def load_cin(b):
+            return [cost_win(b, k, o) for k, o in enumerate(offsets)]
+
+        def active(b):
+            if not fused:
+                return act_ref[b, i, j, l]
+            a = jnp.int32(0)
+            for s, (dx, dy, dz) in enumerate(_SIDES):  # act = OR_s bit s of Fa[t - delta_s]
+                a = jnp.maximum(a, (Fa[b, i + 1 - dx, j + 1 - dy, l + 1 - dz] >> s) & 1)
+            return a
+
+        def put_flags(b, vals):
+            if fused:  # one int32 per tile: bit s = flag of side s
+                F[b, i + 1, j + 1, l + 1] = sum(v << s for s, v in enumerate(vals))
+                return
+            for s, v in enumerate(vals):
+                F[b, i, j, l, s] = v
+
+        def member(b, cin, inside, act):
             b = jnp.asarray(b, jnp.int32)  # a traced index (the store's view needs one)
 
-            @pl.when(act_ref[b, i, j, l] != 0)
+            @pl.when(act != 0)
             def _run():
+                c = load_cin(b) if cin is None and not reload else cin
                 hb = (b,) if h_per_member else (0,)
                 hh = win(h_ref, hb, 0, 0, 0) if has_h else 0
                 ub = D[b, goal_ref[b, 0], goal_ref[b, 1], goal_ref[b, 2]]
@@ -141,33 +194,39 @@ def _round_kernel(offsets, ts, shape, local, has_h, barrier, B, h_per_member=Fal
                     old = win(D, (b,), 0, 0, 0)
                     best = old
                     for k, o in enumerate(offsets):  # source v - o_k of move k into v
-                        best = jnp.minimum(best, win(D, (b,), -o[0], -o[1], -o[2]) + cin[k])
+                        ck = cost_win(b, k, o) if reload else c[k]
+                        best = jnp.minimum(best, win(D, (b,), -o[0], -o[1], -o[2]) + ck)
                     dec = inside & (best < old)
                     at = (b, pl.ds(x0 + 1, TX), pl.ds(y0 + 1, TY), pl.ds(z0 + 1, TZ))
                     plt.store(D.at[at], best, mask=dec)
                     ch = jnp.maximum(ch, (dec & (best + hh < ub)).astype(jnp.int32))
                     if barrier:  # the next sweep reads this one's labels (whole tile)
                         plt.debug_barrier()
-                for s, v in enumerate(_reduce_sides(ch, ts)):
-                    F[b, i, j, l, s] = v
+                put_flags(b, _reduce_sides(ch, ts))
+                if fused:
+                    plt.atomic_max(R, (b,), r_ref[0] + 1)
 
-            @pl.when(act_ref[b, i, j, l] == 0)
+            @pl.when(act == 0)
             def _idle():
-                zero_flags(b)
+                put_flags(b, [jnp.int32(0)] * len(_SIDES))
+
+        xs = x0 + lax.broadcasted_iota(jnp.int32, ts, 0)
+        ys = y0 + lax.broadcasted_iota(jnp.int32, ts, 1)
+        zs = z0 + lax.broadcasted_iota(jnp.int32, ts, 2)
+        inside = (xs < X) & (ys < Y) & (zs < Z)
+        if per_program:  # one member per program (costs loaded inside, if active)
+            b = p0 % B if grid_members else 0
+            member(b, None, inside, active(b))
+            return
 
         @pl.when(any_ref[i, j, l] != 0)
         def _tile():
-            xs = x0 + lax.broadcasted_iota(jnp.int32, ts, 0)
-            ys = y0 + lax.broadcasted_iota(jnp.int32, ts, 1)
-            zs = z0 + lax.broadcasted_iota(jnp.int32, ts, 2)
-            inside = (xs < X) & (ys < Y) & (zs < Z)
-            # incoming cost of v by move k: the outgoing cost at v - o_k, loaded once
-            cin = [win(cost_ref, (k,), -o[0], -o[1], -o[2]) for k, o in enumerate(offsets)]
-            each_member(lambda b: member(b, cin, inside))
+            cin = None if reload else load_cin(0)  # loaded once for all members
+            each_member(lambda b: member(b, cin, inside, active(b)))
 
         @pl.when(any_ref[i, j, l] == 0)
         def _skip():
-            each_member(zero_flags)
+            each_member(lambda b: put_flags(b, [jnp.int32(0)] * len(_SIDES)))
 
     return kernel
 
@@ -195,13 +254,18 @@ def relax_tiled(
     unroll: int = 2,
     num_warps: int = 4,
     interpret: bool | None = None,
+    *,
+    reload: bool = False,
+    grid_members: bool = False,
+    fused: bool = False,
+    cg: bool = False,
 ):
-    """Tiled label correcting for one problem, or B problems sharing the costs (see the
-    module docstring).
+    """Tiled label correcting for one problem, or B problems sharing the costs or with
+    costs of their own (see the module docstring).
 
     Arguments:
         cost: (K, X, Y, Z) outgoing costs (inf = no edge; moves leaving the grid are
-            ignored).
+            ignored), or (B, K, X, Y, Z) one array per member.
         h: () or (X, Y, Z) admissible heuristic, or (B, X, Y, Z) one per member (only
             used to prune activity).
         start, goal: (3,) int32 grid points (inside the grid), or (B, 3) for B members.
@@ -213,6 +277,14 @@ def relax_tiled(
             with no active tile only launches the kernel).
         num_warps: static Triton warps per tile.
         interpret: run the kernel in Pallas's interpreter (default: on the CPU).
+        reload: static; read the cost windows in every sweep (from the caches) instead
+            of holding them in registers for the round.
+        grid_members: static; one program per tile and member (members of a tile
+            adjacent in launch order) instead of a loop over the members in a tile's
+            program. Always on for per-member costs.
+        fused: static; each program reads the previous round's side flags itself, so a
+            round is one kernel launch (implies ``grid_members`` for B > 1).
+        cg: static; read labels past the L1 cache (see :func:`_round_kernel`).
 
     Returns:
         (labels ([B,] X, Y, Z), rounds run ([B],) int32, tight predecessors ([B,] X, Y, Z)
@@ -225,12 +297,14 @@ def relax_tiled(
     start = jnp.asarray(start, jnp.int32).reshape(-1, 3)
     goal = jnp.asarray(goal, jnp.int32).reshape(-1, 3)
     B = start.shape[0]
+    own_costs = cost.ndim == 5  # (B, K, X, Y, Z)
+    grid_members = (grid_members or fused or own_costs) and B > 1
     valid_start = jnp.broadcast_to(jnp.asarray(valid_start), (B,))
     ts, nt, Dshape = tile_geometry(shape, tile)
     dtype = cost.dtype
     N = math.prod(shape)
     has_h = h.ndim > 0
-    cost_p = _pad(cost, shape, ts, nt, jnp.inf)
+    cost_p = _pad(cost if own_costs else cost[None], shape, ts, nt, jnp.inf)
     h_p = _pad(h.astype(dtype).reshape((-1,) + tuple(shape)), shape, ts, nt, 0) if has_h else None
 
     members = jnp.arange(B)
@@ -238,49 +312,86 @@ def relax_tiled(
     at = (members,) + tuple((start + 1).T)
     D0 = D0.at[at].set(jnp.where(valid_start, 0.0, jnp.inf).astype(dtype))
     # the start's label "changed" before round 0: its tile and all tiles around it
-    seed = jnp.zeros((B,) + nt, jnp.int32)
-    seed = seed.at[(members,) + tuple((start // jnp.asarray(ts, jnp.int32)).T)].set(
-        valid_start.astype(jnp.int32)
-    )
-    act0 = _spread(jnp.broadcast_to(seed[..., None], seed.shape + (len(_SIDES),)))
+    start_tile = tuple((start // jnp.asarray(ts, jnp.int32)).T)
+    seed = jnp.zeros((B,) + nt, jnp.int32).at[(members,) + start_tile].set(valid_start)
 
     hpm = has_h and h_p.shape[0] > 1
-    kernel = _round_kernel(offsets, ts, shape, int(local), has_h, not interpret, B, hpm)
+    kernel = _round_kernel(
+        offsets, ts, shape, int(local), has_h, not interpret, B, hpm,
+        reload=reload, grid_members=grid_members, fused=fused, own_costs=own_costs, cg=cg,
+    )  # fmt: skip
     extra = {}
     if not interpret:
         from jax.experimental.pallas import triton as plt
 
         extra["compiler_params"] = plt.CompilerParams(num_warps=int(num_warps), num_stages=1)
-    d_index = 5 if has_h else 4
-    call = pl.pallas_call(
-        kernel,
-        out_shape=(
-            jax.ShapeDtypeStruct((B,) + Dshape, dtype),
-            jax.ShapeDtypeStruct((B,) + nt + (len(_SIDES),), jnp.int32),
-        ),
-        grid=nt,
-        input_output_aliases={d_index: 0},
-        interpret=interpret,
-        name="ojax_relax_tiles",
-        **extra,
-    )
+    grid = (nt[0] * B,) + nt[1:] if grid_members else nt
     consts = (goal + 1, cost_p) + ((h_p,) if has_h else ())
+    n_sides = len(_SIDES)
+    if fused:
+        Fshape = (B,) + tuple(m + 2 for m in nt)  # bit masks, a border of zeros
+        d_index = 2 + len(consts)
+        call = pl.pallas_call(
+            kernel,
+            out_shape=(
+                jax.ShapeDtypeStruct((B,) + Dshape, dtype),
+                jax.ShapeDtypeStruct(Fshape, jnp.int32),
+                jax.ShapeDtypeStruct((B,), jnp.int32),
+            ),
+            grid=grid,
+            input_output_aliases={d_index: 0, d_index + 1: 1, d_index + 2: 2},
+            interpret=interpret,
+            name="ojax_relax_tiles",
+            **extra,
+        )
+        inner_at = (slice(None),) + tuple(slice(1, 1 + m) for m in nt)
+        Fa0 = jnp.zeros(Fshape, jnp.int32).at[inner_at].set(seed * ((1 << n_sides) - 1))
 
-    def body(state):
-        D, act, rounds = state
-        for _ in range(unroll):
-            ran = jnp.any(act != 0, axis=(1, 2, 3))
-            D, F = call(jnp.max(act, axis=0), act, *consts, D)
-            rounds = rounds + ran.astype(jnp.int32)
-            act = _spread(F)
-        return D, act, rounds
+        def body(state):
+            D, Fa, Fb, R, r = state
+            for _ in range(unroll):
+                D, Fb, R = call(r[None], Fa, *consts, D, Fb, R)
+                Fa, Fb, r = Fb, Fa, r + 1
+            return D, Fa, Fb, R, r
 
-    def cond(state):
-        return jnp.any(state[1] != 0) & jnp.all(state[2] < N + 1)
+        def cond(state):
+            return jnp.any(state[1] != 0) & (state[4] < N + 1)
 
-    D, _, rounds = lax.while_loop(cond, body, (D0, act0, jnp.zeros(B, jnp.int32)))
+        init = (D0, Fa0, jnp.zeros(Fshape, jnp.int32), jnp.zeros(B, jnp.int32), jnp.int32(0))
+        D, _, _, rounds, _ = lax.while_loop(cond, body, init)
+    else:
+        d_index = 2 + len(consts)
+        call = pl.pallas_call(
+            kernel,
+            out_shape=(
+                jax.ShapeDtypeStruct((B,) + Dshape, dtype),
+                jax.ShapeDtypeStruct((B,) + nt + (n_sides,), jnp.int32),
+            ),
+            grid=grid,
+            input_output_aliases={d_index: 0},
+            interpret=interpret,
+            name="ojax_relax_tiles",
+            **extra,
+        )
+        act0 = _spread(jnp.broadcast_to(seed[..., None], seed.shape + (n_sides,)))
+        no_any = jnp.zeros((1, 1, 1), jnp.int32)  # per-program activity: not read
+
+        def body(state):
+            D, act, rounds = state
+            for _ in range(unroll):
+                ran = jnp.any(act != 0, axis=(1, 2, 3))
+                any_act = no_any if grid_members or B == 1 else jnp.max(act, axis=0)
+                D, F = call(any_act, act, *consts, D)
+                rounds = rounds + ran.astype(jnp.int32)
+                act = _spread(F)
+            return D, act, rounds
+
+        def cond(state):
+            return jnp.any(state[1] != 0) & jnp.all(state[2] < N + 1)
+
+        D, _, rounds = lax.while_loop(cond, body, (D0, act0, jnp.zeros(B, jnp.int32)))
     wins = [(slice(None),) + w for w in _windows(offsets, (1, 1, 1), shape)]
-    cands = (D[w] + cost_p[k][w[1:]] for k, w in enumerate(wins))
+    cands = (D[w] + cost_p[:, k][w] for k, w in enumerate(wins))
     pred = _first_argmin(cands, (B,) + tuple(shape), dtype, len(offsets))
     labels = D[(slice(None),) + tuple(slice(1, 1 + n) for n in shape)]
     if not batched:

@@ -56,10 +56,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from ojax._backtrack import _backtrack, _backtrack_doubling
+from ojax._backtrack import _backtrack, _backtrack_doubling, _backtrack_kernel
 from ojax._blocks import pad_grid, relax_blocks
 from ojax._dense import _incoming, _relax, _shift
-from ojax._tiled import relax_tiled, supports_tiled
+from ojax._tiled import relax_tiled, supports_tiled, tiled_options
 from ojax.design import Array
 
 __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
@@ -147,13 +147,13 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
 
     blocks = engine is not None and engine[0] == "blocks"
     tiled = engine is not None and engine[0] == "tiled"
+    tiled_kw = tiled_options(engine) if tiled else {}
 
     def one(c, h, d0, gf, s):
         if tiled:
-            _, tile, local, unroll, warps = engine
             g = jnp.stack(jnp.unravel_index(gf, shape)).astype(jnp.int32)
             valid = d0[tuple(s)] == 0
-            return relax_tiled(c, h, s, g, shape, offsets, valid, tile, local, unroll, warps)
+            return relax_tiled(c, h, s, g, shape, offsets, valid, **tiled_kw)
         if blocks:
             _, block, chunk, unroll, local = engine
             g = jnp.stack(jnp.unravel_index(gf, shape)).astype(jnp.int32)
@@ -183,15 +183,16 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
                 return one(*(next(it) if b else a for a, b in zip(args, in_batched, strict=True)))
 
             return lax.map(member, xs), (True, True, True)
-        if tiled and not c_b:  # pairs sharing the costs: one kernel, costs loaded once per tile
-            _, tile, local, unroll, warps = engine
+        if tiled:  # all members in one kernel per round (shared costs loaded once per tile)
             B = axis_size
+            if h_b and h.ndim == 1:  # a scalar heuristic per member: use zero (admissible)
+                h = jnp.zeros((), h.dtype)
             S = s if in_batched[4] else jnp.broadcast_to(s, (B, len(shape)))
             gfb = gf if g_b else jnp.broadcast_to(gf, (B,))
             G = jnp.stack(jnp.unravel_index(gfb, shape), -1).astype(jnp.int32)
             d0b = d0 if d_b else jnp.broadcast_to(d0, (B,) + d0.shape)
             valid = d0b[(jnp.arange(B),) + tuple(S.T)] == 0
-            out = relax_tiled(c, h, S, G, shape, offsets, valid, tile, local, unroll, warps)
+            out = relax_tiled(c, h, S, G, shape, offsets, valid, **tiled_kw)
             return out, (True, True, True)
         if c_b:  # different costs per member: nothing to share
             axes = tuple(0 if b else None for b in in_batched)
@@ -249,7 +250,9 @@ def _shortest_path_jit(
     # otherwise) find a fewest-hops path inside the tight subgraph, which contains the
     # acyclic history of the relaxation from start to goal: its hop labels strictly
     # decrease along tight predecessors.
-    backtrack = _backtrack if extract == "loop" else _backtrack_doubling
+    backtrack = {"loop": _backtrack, "doubling": _backtrack_doubling, "kernel": _backtrack_kernel}[
+        extract
+    ]
     hops, buf, reached = backtrack(pred, off, start, goal, found, max_len)
 
     def redo(state):
@@ -370,7 +373,7 @@ def shortest_path(
     engine: str = "auto",
     block: int = 8,
     chunk: int | None = None,
-    tile=(4, 8, 32),
+    tile=(2, 8, 32),
     local: int = 4,
 ) -> ShortestPath:
     """Exact shortest path between two grid points (Dijkstra optimum, A*-style pruning).
@@ -406,13 +409,18 @@ def shortest_path(
             ``chunk``, runs in gathers of ``chunk // 8``); default on CPU half the
             blocks, clipped to [16, 256]; 512 elsewhere.
         tile: cells per axis of a tile (static, ``engine="tiled"``; powers of two,
-            default (4, 8, 32), measured on an H100).
+            default (2, 8, 32), the fastest measured on an H100 and an H200). The
+            tiled engine runs fused rounds (each tile program reads the previous
+            round's side flags itself: one kernel launch per round, 4 rounds per host
+            synchronisation) and, for batches, one program per tile and member.
         local: Gauss-Seidel sweeps of an active tile per round (static,
             ``engine="tiled"``; default 4).
         extract: path read-back (static): ``"loop"`` (a sequential walk, 8 hops per
             loop iteration; best on CPU), ``"doubling"`` (pointer doubling, log2(N)
-            vectorized gathers for each of the ``max_len`` rows, no per-hop loop) or
-            ``"auto"`` (loop on CPU, doubling elsewhere).
+            vectorized gathers for each of the ``max_len`` rows, no per-hop loop),
+            ``"kernel"`` (the walk inside one Pallas program: no host synchronisation
+            per hop; interpreted on the CPU) or ``"auto"`` (loop on CPU, doubling
+            elsewhere; on an H200 doubling and kernel were within 0.3 ms).
 
     Returns:
         :class:`ShortestPath` (``cost``, ``path``, ``length``, ``found``, ...).
@@ -451,8 +459,8 @@ def shortest_path(
                 raise ValueError(f"{name} must be an int array of shape ({ndim},), got {p_np!r}")
             if np.any(p_np < 0) or np.any(p_np >= np.asarray(shape)):
                 raise ValueError(f"{name} must lie in the grid [0, {shape}), got {p_np}")
-    if extract not in ("auto", "loop", "doubling"):
-        raise ValueError(f"extract must be 'auto', 'loop' or 'doubling', got {extract!r}")
+    if extract not in ("auto", "loop", "doubling", "kernel"):
+        raise ValueError(f"extract must be 'auto', 'loop', 'doubling' or 'kernel', got {extract!r}")
     if int(inner) < 1:
         raise ValueError(f"inner must be >= 1, got {inner}")
     unit3 = supports_tiled(shape, offs_np)
@@ -482,7 +490,7 @@ def shortest_path(
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     eng = {
         "blocks": ("blocks", int(block), int(chunk), 1, 1),
-        "tiled": ("tiled", tile, int(local), 2, 4),
+        "tiled": ("tiled", tile, int(local), 4, 4, False, False, True),
         "dense": ("dense",),
     }[engine]
     N = math.prod(shape)

@@ -249,8 +249,11 @@ def test_grid_offsets():
         ojax.grid_offsets(3, 10)
 
 
-@pytest.mark.parametrize("max_len", [None, 3])
-def test_pointer_doubling_extraction_equals_loop(max_len):
+@pytest.mark.parametrize("max_len,extract", [(None, "doubling"), (3, "doubling"), (3, "kernel")])
+def test_doubling_and_kernel_extraction_equal_loop(max_len, extract):
+    """Pointer doubling and the one-program walk (Pallas; interpreted here) read back the
+    same path as the XLA walk, also truncated; all zero costs (tight predecessors that
+    cycle) fall back to a fewest-hops path of cost 0."""
     rng = np.random.default_rng(7)
     offsets = ojax.grid_offsets(3, 26)
     for _ in range(4):
@@ -258,13 +261,13 @@ def test_pointer_doubling_extraction_equals_loop(max_len):
         cost[rng.random(cost.shape) < 0.4] = np.inf
         s, g = rng.integers(0, 3, 3), rng.integers(0, 3, 3)
         a = ojax.shortest_path(cost, offsets, s, g, max_len=max_len, extract="loop")
-        b = ojax.shortest_path(cost, offsets, s, g, max_len=max_len, extract="doubling")
+        b = ojax.shortest_path(cost, offsets, s, g, max_len=max_len, extract=extract)
         for f in ("cost", "path", "length", "found", "truncated"):
             np.testing.assert_array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f)))
     zero = np.zeros((8, 5, 6))
     zero[:, 2, 1:] = np.inf
     r = ojax.shortest_path(
-        zero, ojax.grid_offsets(2, 8), np.array([0, 5]), np.array([4, 5]), extract="doubling"
+        zero, ojax.grid_offsets(2, 8), np.array([0, 5]), np.array([4, 5]), extract=extract
     )
     assert bool(r.found) and path_cost(zero, ojax.grid_offsets(2, 8), np.asarray(r.path),
                                        int(r.length)) == 0.0  # fmt: skip

@@ -7,6 +7,7 @@ Triton kernel runs, where the tiles of one round really run concurrently, with m
 examples.
 """
 
+import functools
 import itertools
 
 import jax
@@ -20,6 +21,7 @@ from test_search_blocks import random_cost_batch
 
 import ojax
 from ojax import _tiled
+from ojax._backtrack import _backtrack_kernel
 
 ON_GPU = jax.default_backend() == "gpu"
 SIDES = list(itertools.product((-1, 0, 1), repeat=3))
@@ -176,3 +178,65 @@ def test_kernel_lowers_to_triton_for_cuda(dtype):
     for f, args in ((one, (c, z, z + 5)), (pairs, (c, jnp.zeros((3, 3), jnp.int32), jnp.ones((3, 3), jnp.int32), jnp.zeros((3, n, n, n), dtype)))):  # fmt: skip
         text = jax.jit(f).trace(*args).lower(lowering_platforms=("cuda",)).as_text()
         assert "xla.gpu.triton" in text and "ojax_relax_tiles" in text
+    # the fused round (its own activity, atomics) and the one-program path walk
+    fused = functools.partial(_tiled.relax_tiled, fused=True, reload=True, interpret=False)
+    h0 = jnp.zeros((), dtype)
+    args = (c, h0, z, z + 5, (n,) * 3, offsets, jnp.asarray(True))
+    text = jax.jit(fused, static_argnums=(4, 5)).trace(*args).lower(lowering_platforms=("cuda",))
+    assert "ojax_relax_tiles" in text.as_text()
+    pred = jnp.zeros((n,) * 3, jnp.int8)
+    walk = functools.partial(_backtrack_kernel, max_len=50, interpret=False)
+    off = jnp.asarray(offsets, jnp.int32)
+    text = jax.jit(walk).trace(pred, off, z, z + 5, True).lower(lowering_platforms=("cuda",))
+    assert "ojax_backtrack" in text.as_text()
+
+
+def _variant_cases():
+    """(costs, starts, goals, scipy optima): one problem, 3 pairs sharing the costs, 2
+    members with costs of their own."""
+    offsets, costs, s, g = random_cost_batch(2)
+    S = np.array([[0, 6, 0], [5, 0, 4], [2, 3, 1]])
+    G = np.array([[5, 0, 4], [0, 0, 0], [2, 3, 1]])
+    cases = [(costs[0], s, g, [scipy_cost(costs[0], offsets, s, g)])]
+    cases.append((costs[1], S, G, [scipy_cost(costs[1], offsets, S[i], G[i]) for i in range(3)]))
+    cases.append(
+        (costs, S[:2], G[:2], [scipy_cost(costs[i], offsets, S[i], G[i]) for i in range(2)])
+    )
+    return offsets, cases
+
+
+def _relax_variant(offsets, c, S, G, **kw):
+    shape = c.shape[-3:]
+    offs = tuple(tuple(int(v) for v in o) for o in offsets)
+    valid = jnp.ones((len(S),), bool) if np.ndim(S) == 2 else jnp.asarray(True)
+    h = jnp.zeros((), c.dtype)
+    S, G = jnp.asarray(S, jnp.int32), jnp.asarray(G, jnp.int32)
+    return _tiled.relax_tiled(jnp.asarray(c), h, S, G, shape, offs, valid, (2, 2, 4), 2, **kw)
+
+
+@pytest.fixture(scope="module")
+def variant_reference():
+    """The cases and the default kernel's labels and round counts on them."""
+    offsets, cases = _variant_cases()
+    return offsets, cases, [_relax_variant(offsets, c, S, G)[:2] for c, S, G, _ in cases]
+
+
+@pytest.mark.parametrize(
+    "kw", [{"reload": True}, {"fused": True}, {"fused": True, "reload": True, "unroll": 3}]
+)
+def test_tiled_variants_match_scipy(kw, variant_reference):
+    """Each kernel variant (costs re-read per sweep; activity read by the kernel itself,
+    one program per tile and member) for one problem, 3 pairs sharing the costs and 2
+    members with costs of their own: the optimum (scipy) at every goal, the default
+    kernel's labels there; in the sequential interpreter also its round counts."""
+    offsets, cases, refs = variant_reference
+    for (c, S, G, opt), (d0, rounds0) in zip(cases, refs, strict=True):
+        d, rounds, _ = _relax_variant(offsets, c, S, G, **kw)
+        d = np.asarray(d).reshape((-1,) + c.shape[-3:])
+        d0 = np.asarray(d0).reshape(d.shape)
+        for b, ref in enumerate(opt):
+            gb = tuple(np.reshape(G, (-1, 3))[b])
+            np.testing.assert_allclose(d[b][gb], ref, rtol=1e-12)
+            assert d0[b][gb] == d[b][gb]
+        if not ON_GPU:
+            np.testing.assert_array_equal(np.asarray(rounds), np.asarray(rounds0))

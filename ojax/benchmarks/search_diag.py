@@ -115,13 +115,62 @@ def main(argv) -> dict:
     return out
 
 
+# name -> (tile, local sweeps, rounds per loop iteration, warps, reload costs per sweep,
+# one program per tile and member, fused activity); the most informative first
+TILED_VARIANTS = {
+    "base": ((4, 8, 32), 4, 2, 4, False, False, False),
+    "w8": ((4, 8, 32), 4, 2, 8, False, False, False),
+    "reload": ((4, 8, 32), 4, 2, 4, True, False, False),
+    "fused_u4": ((4, 8, 32), 4, 4, 4, False, False, True),
+    "fused_u4_reload_w8": ((4, 8, 32), 4, 4, 8, True, False, True),
+    "reload_w8": ((4, 8, 32), 4, 2, 8, True, False, False),
+    "fused_u4_reload": ((4, 8, 32), 4, 4, 4, True, False, True),
+    "fused_u4_w8": ((4, 8, 32), 4, 4, 8, False, False, True),
+    "fused_u4_l8_reload_w8": ((4, 8, 32), 8, 4, 8, True, False, True),
+    "fused_u4_2x8x32": ((2, 8, 32), 4, 4, 4, False, False, True),
+    "fused_u8_reload_w8": ((4, 8, 32), 4, 8, 8, True, False, True),
+    "fused_u4_8x8x16_reload_w8": ((8, 8, 16), 4, 4, 8, True, False, True),
+    "fused_u4_4x8x64_reload_w8": ((4, 8, 64), 4, 4, 8, True, False, True),
+    "fused_u4_l2_reload_w8": ((4, 8, 32), 2, 4, 8, True, False, True),
+    # H100, 12 Dec 2026 (second session): fused (2, 8, 32) 2.98 ms (51 rounds) against
+    # 4.06 ms for "base" in the same run; reloading costs and 8 warps lost everywhere
+    "fused_u4_2x4x32": ((2, 4, 32), 4, 4, 4, False, False, True),
+    "fused_u4_1x8x32": ((1, 8, 32), 4, 4, 4, False, False, True),
+    "fused_u4_2x8x32_w2": ((2, 8, 32), 4, 4, 2, False, False, True),
+    "fused_u4_2x8x32_l6": ((2, 8, 32), 6, 4, 4, False, False, True),
+    "fused_u4_4x4x32": ((4, 4, 32), 4, 4, 4, False, False, True),
+    "fused_u4_2x8x16": ((2, 8, 16), 4, 4, 4, False, False, True),
+    "fused_u4_2x8x64_w8": ((2, 8, 64), 4, 4, 8, False, False, True),
+    "fused_u4_2x8x32_l3": ((2, 8, 32), 3, 4, 4, False, False, True),
+    "fused_u4_2x8x32_cg": ((2, 8, 32), 4, 4, 4, False, False, True, True),
+    "fused_u4_4x8x32_cg": ((4, 8, 32), 4, 4, 4, False, False, True, True),
+    "fused_u4_2x8x32_l6_cg": ((2, 8, 32), 6, 4, 4, False, False, True, True),
+    # H200, same day: fused (2, 8, 32) 2.45 ms, the best; (2, 4, 32) 2.49, (4, 4, 32) 2.91,
+    # (1, 8, 32) 3.36 (101 rounds), 3 sweeps 2.80; volatile label loads lost (3.16)
+    "nf_2x8x32": ((2, 8, 32), 4, 2, 4, False, False, False),
+}
+
+
+def _engine(v):
+    return ("tiled",) + tuple(v)
+
+
 def tiled(argv) -> dict:
-    """The tiled engine (:mod:`ojax._tiled`): tile shapes and sweeps per round (with
-    ``more``: rounds per loop iteration, warps); 64 pairs in one kernel against the dense
-    trailing-axis batch (same costs?); the public call.
-    ``argv = [n, OUT.json, "tiled", ["more"]]``."""
+    """The tiled engine (:mod:`ojax._tiled`): the kernel variants of
+    :data:`TILED_VARIANTS` on one 100^3 search; where the public call's time goes
+    (labels only, path read-back of 400 and 10^6 rows, input checks); 64 pairs and 64 cost
+    arrays per kernel layout against 8 one-at-a-time searches of the same layout.
+    ``argv = [n, OUT.json, "tiled", seconds, variant names...]``: stops starting sections
+    after ``seconds``; the batches and read-back use the named variants (default base)."""
+    from ojax import _tiled
     from ojax.chunkstore import save_json_atomic
 
+    t_end = time.time() + (float(argv[3]) if len(argv) > 3 else 400)
+    picks = [a for a in argv[4:] if not a.startswith("variants=") and a != "noreadback"]
+    picks = picks or ["base"]
+    no_readback = "noreadback" in argv[4:]
+    chosen = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("variants=")]
+    variants = {k: TILED_VARIANTS[k] for k in chosen[0]} if chosen else TILED_VARIANTS
     n = int(argv[0])
     out = {"device": str(jax.devices()[0].device_kind), "n": n, "jax": jax.__version__}
     offs, cost = bs.random_grid(n)
@@ -129,53 +178,132 @@ def tiled(argv) -> dict:
     s, g = jnp.zeros(3, jnp.int32), jnp.full(3, n - 1, jnp.int32)
     h0 = jnp.zeros((), jnp.float32)
     st = tuple(tuple(int(v) for v in o) for o in offs)
-    L = 4 * n
+    L, N = 4 * n, n**3
+
+    def save():
+        save_json_atomic(argv[1], out)
+
+    def section(name, fn):  # record errors and time-outs, save after each
+        if time.time() > t_end:
+            out[name + "_skipped"] = "time budget"
+            return
+        try:
+            fn()
+        except Exception as e:  # noqa: BLE001 - record and go on
+            out[name + "_error"] = f"{type(e).__name__}: {str(e)[-1500:]}"
+        print(name, {k: v for k, v in out.items() if k.startswith(name)}, flush=True)
+        save()
 
     f = _jit_search(st, L, h0, ("dense",))
     out["dense_ms"] = T(lambda: f(c, s, g), r=5)
     ref = float(f(c, s, g).cost)
     print("dense", out["dense_ms"], flush=True)
-    # (tile, sweeps per round, rounds per host sync, warps); H100, 12 Dec 2026: (8, 8, 16)
-    # 4 sweeps 5.33 ms, 2 sweeps 7.30 ms; (4, 8, 32) 4 sweeps 3.44 ms (the default)
-    variants = [((4, 8, 32), 4, 2, 4), ((8, 8, 16), 4, 2, 4)]
-    if len(argv) > 3 and argv[3] == "more":
-        variants += [((4, 8, 32), 8, 2, 4), ((4, 8, 32), 4, 4, 4), ((4, 8, 32), 4, 2, 8)]
-        variants += [((8, 4, 32), 4, 2, 4), ((4, 4, 64), 4, 2, 4), ((2, 8, 32), 4, 2, 4)]
-    for tile, m, u, w in variants:
-        name = f"tiled_{'x'.join(map(str, tile))}_l{m}_u{u}_w{w}"
-        try:
-            f = _jit_search(st, L, h0, ("tiled", tile, m, u, w))
-            out[name + "_ms"] = T(lambda f=f: f(c, s, g), r=5)
-            r = f(c, s, g)
-            out[name + "_rounds"] = int(r.rounds)
-            out[name + "_exact"] = float(r.cost) == ref
-        except Exception as e:  # noqa: BLE001 - record and go on
-            out[name + "_error"] = f"{type(e).__name__}: {str(e)[-1500:]}"
-        print(name, {k: v for k, v in out.items() if k.startswith(name)}, flush=True)
-        save_json_atomic(argv[1], out)
+
+    def single(name, v):
+        f = _jit_search(st, L, h0, _engine(v))
+        out[name + "_ms"] = T(lambda: f(c, s, g), r=7)
+        r = f(c, s, g)
+        out[name + "_rounds"] = int(r.rounds)
+        out[name + "_exact"] = float(r.cost) == ref
+
+    for name, v in variants.items():
+        section(name, lambda name=name, v=v: single(name, v))
+
+    def readback(name, v):  # where the public call's time goes
+        kw = _tiled.tiled_options(_engine(v))
+        relax = jax.jit(
+            lambda c: _tiled.relax_tiled(c, h0, s, g, (n,) * 3, st, jnp.asarray(True), **kw)
+        )
+        out[name + "_relax_only_ms"] = T(lambda: relax(c))
+        for rows, ext in ((N, "doubling"), (N, "kernel"), (L, "kernel"), (L, "doubling")):
+            static = (st, rows, 8, ext, _engine(v))
+            out[f"{name}_solve_rows{rows}_{ext}_ms"] = T(
+                lambda st_=static: search._solve(c, s, g, h0, st_)
+            )
+
+    def fastest(fused):  # "best" / "best_fused" picks: the fastest exact variant measured
+        ok = [k for k, v in TILED_VARIANTS.items() if out.get(k + "_exact") and v[6] == fused]
+        return min(ok, key=lambda k: out[k + "_ms"][0], default="base")
+
+    picks = [fastest(p == "best_fused") if p.startswith("best") else p for p in picks]
+    api = "api" in picks
+    picks = [p for p in dict.fromkeys(picks) if p != "api"]
+    out["picks"] = picks
+    for name in [] if no_readback else picks:
+        section(name + "_readback", lambda name=name: readback(name, TILED_VARIANTS[name]))
+    if api:  # the public call with its default engine
+        section("api", lambda: out.update(api_ms=T(lambda: ojax.shortest_path(c, offs, s, g))))
+    section("check", lambda: out.update(check_ms=T(lambda: search._any_negative_or_nan(c))))
+
     rng = np.random.default_rng(4)
     S = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
     G = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
-    pairs = jax.jit(jax.vmap(lambda s, g: ojax.shortest_path(c, offs, s, g, max_len=L)))
-    out["pairs64_default_ms"] = T(lambda: pairs(S, G), r=3)
-    pd = jax.jit(
-        jax.vmap(lambda s, g: ojax.shortest_path(c, offs, s, g, max_len=L, engine="dense"))
-    )
-    out["pairs64_dense_ms"] = T(lambda: pd(S, G), r=3)
-    out["pairs64_exact"] = bool(jnp.all(pairs(S, G).cost == pd(S, G).cost))
-    one = jax.jit(lambda s, g: ojax.shortest_path(c, offs, s, g, max_len=L))
-    out["pairs_one_x8_ms"] = T(lambda: [one(S[i], G[i]) for i in range(8)], r=3)
-    print("pairs", {k: v for k, v in out.items() if "pair" in k}, flush=True)
-    save_json_atomic(argv[1], out)
-    out["api_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g))
-    out["api_exact"] = float(ojax.shortest_path(c, offs, s, g).cost) == ref
+    lengths = jnp.asarray(np.linalg.norm(offs, axis=1), jnp.float32).reshape(1, -1, 1, 1, 1)
+    u = jax.random.uniform(jax.random.key(3), (64, len(offs), n, n, n), jnp.float32, 1, 2)
+    cs = jax.block_until_ready(lengths * u)
+    del u
+
+    def batches(name, v):
+        static = (st, L, 8, "kernel", _engine(v))
+        one = jax.jit(lambda c, s, g: search._solve(c, s, g, h0, static))
+        pairs = jax.jit(jax.vmap(lambda s, g: search._solve(c, s, g, h0, static)))
+        costs = jax.jit(jax.vmap(lambda cc: search._solve(cc, S[0], G[0], h0, static)))
+        out[name + "_pairs64_ms"] = T(lambda: pairs(S, G), r=3)
+        out[name + "_pairs_one_x8_ms"] = T(lambda: [one(c, S[i], G[i]) for i in range(8)], r=3)
+        rp = pairs(S, G)
+        out[name + "_pairs_exact"] = all(
+            float(rp.cost[i]) == float(one(c, S[i], G[i]).cost) for i in range(4)
+        )
+        out[name + "_pairs_ratio"] = round(
+            out[name + "_pairs_one_x8_ms"][0] / 8 * 64 / out[name + "_pairs64_ms"][0], 2
+        )
+        out[name + "_costs64_ms"] = T(lambda: costs(cs), r=3)
+        out[name + "_costs_one_x8_ms"] = T(lambda: [one(cs[i], S[0], G[0]) for i in range(8)], r=3)
+        rc = costs(cs)
+        out[name + "_costs_exact"] = all(
+            float(rc.cost[i]) == float(one(cs[i], S[0], G[0]).cost) for i in range(4)
+        )
+        out[name + "_costs_ratio"] = round(
+            out[name + "_costs_one_x8_ms"][0] / 8 * 64 / out[name + "_costs64_ms"][0], 2
+        )
+
+    for name in picks + [p + "_grid" for p in picks if not TILED_VARIANTS[p][6]]:
+        v = TILED_VARIANTS[name.removesuffix("_grid")]
+        if name.endswith("_grid"):
+            v = v[:5] + (True,) + v[6:]
+        section(name + "_batch", lambda name=name, v=v: batches(name, v))
     print(json.dumps(out, indent=1))
-    save_json_atomic(argv[1], out)
     return out
 
 
+def ptx_report(names) -> None:
+    """Compile the kernel of each named variant (16^3 grid) with XLA dumps and print
+    ptxas's resource report (registers, spills). Run with XLA_FLAGS=--xla_dump_to=DIR."""
+    from ojax import _tiled
+
+    n = 16
+    offs, cost = bs.random_grid(n)
+    c = jnp.asarray(cost)
+    st = tuple(tuple(int(v) for v in o) for o in offs)
+    s, g = jnp.zeros(3, jnp.int32), jnp.full(3, n - 1, jnp.int32)
+    for name in names:
+        v = TILED_VARIANTS[name]
+        kw = _tiled.tiled_options(_engine(v))
+
+        def relax(c, kw=kw):
+            return _tiled.relax_tiled(
+                c, jnp.zeros((), c.dtype), s, g, (n,) * 3, st, jnp.asarray(True), **kw
+            )
+
+        relax.__name__ = f"ptx_{name}"
+        jax.block_until_ready(jax.jit(relax)(c))
+        print("compiled", name, flush=True)
+
+
 if __name__ == "__main__":
-    if len(sys.argv) > 3 and sys.argv[3] == "tiled":
+    if len(sys.argv) > 1 and sys.argv[1] == "ptx":
+        ptx_report(sys.argv[2:])
+    elif len(sys.argv) > 3 and sys.argv[3] == "tiled":
         tiled(sys.argv[1:])
     else:
         main(sys.argv[1:])
