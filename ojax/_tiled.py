@@ -39,6 +39,7 @@ import math
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import lax
 from jax.experimental import pallas as pl
 
@@ -50,12 +51,14 @@ __all__ = ["relax_tiled", "supports_tiled", "tile_geometry", "tiled_options"]
 _SIDES = list(itertools.product((-1, 0, 1), repeat=3))  # displacement of each side flag
 
 
-_OPTIONS = ("tile", "local", "unroll", "num_warps", "reload", "grid_members", "fused", "cg")
+_OPTIONS = (
+    "tile", "local", "unroll", "num_warps", "reload", "grid_members", "fused", "cg", "packed",
+)  # fmt: skip
 
 
 def tiled_options(engine) -> dict:
     """Keyword arguments of :func:`relax_tiled` from an engine tuple
-    ``("tiled", tile, local, unroll, num_warps[, reload, grid_members, fused, cg])``."""
+    ``("tiled", tile, local, unroll, num_warps[, reload, grid_members, fused, cg, packed])``."""
     if len(engine) - 1 > len(_OPTIONS):
         raise ValueError(f"a tiled engine tuple has at most {len(_OPTIONS) + 1} entries")
     return dict(zip(_OPTIONS, engine[1:], strict=False))
@@ -107,9 +110,70 @@ def _reduce_sides(ch: Array, ts) -> list:
     return out  # C order over (dx, dy, dz) in (-1, 0, 1)^3, as _SIDES
 
 
+def _axis_classes(t: int):
+    """Cell classes along a tile axis of t cells: (sizes, index of the class holding the
+    first cell, index of the class holding the last): one class for t = 1, (first, last)
+    for t = 2, (first, middle, last) otherwise."""
+    if t == 1:
+        return (1,), 0, 0
+    if t == 2:
+        return (1, 1), 0, 1
+    return (1, t - 2, 1), 0, 2
+
+
+def _class_fields(ts):
+    """Static layout of :func:`_reduce_sides_packed`: for each of the tile's cell classes
+    (products of the axis classes, C order), its (int32 word, bit offset, bit width); the
+    width holds the class's cell count, so a sum of one-hot counts never carries."""
+    sizes = [_axis_classes(t)[0] for t in ts]
+    fields, word, used = [], 0, 0
+    for cls in itertools.product(*[range(len(s)) for s in sizes]):
+        width = math.prod(s[c] for s, c in zip(sizes, cls, strict=True)).bit_length()
+        if used + width > 31:  # keep the sign bit clear
+            word, used = word + 1, 0
+        fields.append((word, used, width))
+        used += width
+    return fields, word + 1
+
+
+def _reduce_sides_packed(ch: Array, ts) -> list:
+    """:func:`_reduce_sides` with a few sum reductions instead of 39 max reductions: each
+    changed cell adds 1 to its class's bit field of an int32 word (one word holds many
+    classes), a side flag is then whether any class inside the layer facing it counted
+    a cell (scalar bit operations)."""
+    fields, words = _class_fields(ts)
+    axes = [_axis_classes(t) for t in ts]
+    cls = jnp.zeros(ts, jnp.int32)
+    for a, (t, (sizes, _, _)) in enumerate(zip(ts, axes, strict=True)):
+        u = lax.broadcasted_iota(jnp.int32, ts, a)
+        ca = u if t <= 2 else jnp.where(u == 0, 0, jnp.where(u == t - 1, 2, 1))
+        cls = cls * len(sizes) + ca
+    word_of = jnp.zeros(ts, jnp.int32)
+    shift = jnp.zeros(ts, jnp.int32)
+    for c, (w, off, _) in enumerate(fields):  # static table lookup by a select chain
+        word_of = jnp.where(cls == c, w, word_of) if words > 1 else word_of
+        shift = jnp.where(cls == c, off, shift)
+    one = jnp.left_shift(jnp.ones(ts, jnp.int32), shift)
+    changed = ch != 0
+    sums = [jnp.sum(jnp.where(changed & (word_of == w), one, 0)) for w in range(words)]
+    hit = [((sums[w] >> off) & ((1 << width) - 1)) != 0 for w, off, width in fields]
+    shape_cls = [len(sizes) for sizes, _, _ in axes]
+    out = []
+    for delta in _SIDES:
+        allowed = [
+            range(n) if d == 0 else [first if d < 0 else last]
+            for d, n, (_, first, last) in zip(delta, shape_cls, axes, strict=True)
+        ]
+        flag = jnp.bool_(False)
+        for cl in itertools.product(*allowed):
+            flag = flag | hit[int(np.ravel_multi_index(cl, shape_cls))]
+        out.append(flag.astype(jnp.int32))
+    return out
+
+
 def _round_kernel(
     offsets, ts, shape, local, has_h, barrier, B, h_per_member=False, *, reload=False,
-    grid_members=False, fused=False, own_costs=False, cg=False,
+    grid_members=False, fused=False, own_costs=False, cg=False, packed=False,
 ):  # fmt: skip
     """The kernel of one round (see the module docstring), for static moves and tiles, and
     B members (start/goal pairs) that share the costs.
@@ -202,7 +266,7 @@ def _round_kernel(
                     ch = jnp.maximum(ch, (dec & (best + hh < ub)).astype(jnp.int32))
                     if barrier:  # the next sweep reads this one's labels (whole tile)
                         plt.debug_barrier()
-                put_flags(b, _reduce_sides(ch, ts))
+                put_flags(b, (_reduce_sides_packed if packed else _reduce_sides)(ch, ts))
                 if fused:
                     plt.atomic_max(R, (b,), r_ref[0] + 1)
 
@@ -259,6 +323,7 @@ def relax_tiled(
     grid_members: bool = False,
     fused: bool = False,
     cg: bool = False,
+    packed: bool = False,
 ):
     """Tiled label correcting for one problem, or B problems sharing the costs or with
     costs of their own (see the module docstring).
@@ -285,6 +350,8 @@ def relax_tiled(
         fused: static; each program reads the previous round's side flags itself, so a
             round is one kernel launch (implies ``grid_members`` for B > 1).
         cg: static; read labels past the L1 cache (see :func:`_round_kernel`).
+        packed: static; side flags from a few sum reductions of packed class counts
+            (:func:`_reduce_sides_packed`) instead of 39 max reductions.
 
     Returns:
         (labels ([B,] X, Y, Z), rounds run ([B],) int32, tight predecessors ([B,] X, Y, Z)
@@ -319,6 +386,7 @@ def relax_tiled(
     kernel = _round_kernel(
         offsets, ts, shape, int(local), has_h, not interpret, B, hpm,
         reload=reload, grid_members=grid_members, fused=fused, own_costs=own_costs, cg=cg,
+        packed=packed,
     )  # fmt: skip
     extra = {}
     if not interpret:

@@ -350,6 +350,18 @@ def _any_nan(h):
     return jnp.any(jnp.isnan(h))
 
 
+@functools.partial(jax.jit, static_argnums=1)
+def _outside(p, shape):
+    return jnp.any((p < 0) | (p >= jnp.asarray(shape)))
+
+
+_NEGATIVE_COST = "edge_cost must be >= 0 or inf (valid range [0, inf]); got negative/NaN"
+
+
+def _out_of_grid(name, p, shape):
+    return lambda: f"{name} must lie in the grid [0, {tuple(shape)}), got {np.asarray(p)}"
+
+
 def _concrete(x) -> np.ndarray | None:
     """NumPy value of ``x`` when it is concrete (not traced), else None."""
     if isinstance(x, jax.core.Tracer):
@@ -449,16 +461,28 @@ def shortest_path(
             f"offsets must be an int array of shape (K, ndim) = ({edge_cost.shape[0]}, {ndim}),"
             f" got {offs_np.dtype} {offs_np.shape}"
         )
-    # validity flags are computed on the device (no copy of the costs to the host) and
-    # read after the search is dispatched, so that checking costs almost nothing
-    bad_cost = None if isinstance(edge_cost, jax.core.Tracer) else _any_negative_or_nan(edge_cost)
+    # Checks of device values run on the device (no copy of the costs to the host) and
+    # are read back together, in one transfer, after the search is dispatched: on an
+    # H100 each host round trip cost about 0.5 ms (the public call had 2.2 ms of fixed
+    # overhead with four of them, 12 Dec 2026). Host values are checked at once.
+    checks = []  # (device bool, message maker)
+    if not isinstance(edge_cost, jax.core.Tracer):
+        checks.append((_any_negative_or_nan(edge_cost), lambda: _NEGATIVE_COST))
     for name, p in (("start", start), ("goal", goal)):
-        p_np = _concrete(p)
-        if p_np is not None:
-            if p_np.shape != (ndim,) or not np.issubdtype(p_np.dtype, np.integer):
-                raise ValueError(f"{name} must be an int array of shape ({ndim},), got {p_np!r}")
-            if np.any(p_np < 0) or np.any(p_np >= np.asarray(shape)):
-                raise ValueError(f"{name} must lie in the grid [0, {shape}), got {p_np}")
+        if isinstance(p, jax.core.Tracer):
+            continue
+        if isinstance(p, jax.Array):  # metadata now, the range with the other checks
+            if p.shape != (ndim,) or not jnp.issubdtype(p.dtype, jnp.integer):
+                raise ValueError(
+                    f"{name} must be an int array of shape ({ndim},), got {p.dtype} {p.shape}"
+                )
+            checks.append((_outside(p, tuple(shape)), _out_of_grid(name, p, shape)))
+            continue
+        p_np = np.asarray(p)
+        if p_np.shape != (ndim,) or not np.issubdtype(p_np.dtype, np.integer):
+            raise ValueError(f"{name} must be an int array of shape ({ndim},), got {p_np!r}")
+        if np.any(p_np < 0) or np.any(p_np >= np.asarray(shape)):
+            raise ValueError(_out_of_grid(name, p_np, shape)())
     if extract not in ("auto", "loop", "doubling", "kernel"):
         raise ValueError(f"extract must be 'auto', 'loop', 'doubling' or 'kernel', got {extract!r}")
     if int(inner) < 1:
@@ -490,7 +514,7 @@ def shortest_path(
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     eng = {
         "blocks": ("blocks", int(block), int(chunk), 1, 1),
-        "tiled": ("tiled", tile, int(local), 4, 4, False, False, True),
+        "tiled": ("tiled", tile, int(local), 4, 4, False, False, True, False, True),
         "dense": ("dense",),
     }[engine]
     N = math.prod(shape)
@@ -515,7 +539,8 @@ def shortest_path(
         h = jnp.asarray(heuristic)
     if h.ndim and h.shape != shape:
         raise ValueError(f"heuristic must have the grid shape {shape}, got {h.shape}")
-    bad_h = None if isinstance(h, jax.core.Tracer) else _any_nan(h)
+    if heuristic is not None and not isinstance(h, jax.core.Tracer):
+        checks.append((_any_nan(h), lambda: "heuristic must not be NaN (valid range [-inf, inf])"))
     if ndim == 1:
         h = h[..., None] if h.ndim else h
     start = jnp.concatenate([jnp.asarray(start), jnp.zeros(1, jnp.int32)]) if ndim == 1 else start
@@ -527,11 +552,12 @@ def shortest_path(
     offs_t = tuple(tuple(int(v) for v in o) for o in offs_in)
     static = (offs_t, max_len, int(inner), extract, eng)
     res = _solve(cost_in, jnp.asarray(start), jnp.asarray(goal), h, static)
+    flags = jnp.stack([f for f, _ in checks]) if checks else None
     # (under an outer jit even a closed-over constant's check is traced: skip it then)
-    if _concrete(bad_cost) is not None and bool(bad_cost):
-        raise ValueError("edge_cost must be >= 0 or inf (valid range [0, inf]); got negative/NaN")
-    if _concrete(bad_h) is not None and bool(bad_h):
-        raise ValueError("heuristic must not be NaN (valid range [-inf, inf])")
+    if flags is not None and not isinstance(flags, jax.core.Tracer):
+        for bad, (_, message) in zip(np.asarray(flags), checks, strict=True):
+            if bad:
+                raise ValueError(message())
     if ndim == 1:
         res = res._replace(path=res.path[:, :1])
     return res

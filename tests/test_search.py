@@ -220,6 +220,11 @@ def test_float32_default():
         (dict(edge_cost=-np.ones((4, 3, 3))), "edge_cost"),
         (dict(edge_cost=np.full((4, 3, 3), np.nan)), "edge_cost"),
         (dict(start=np.array([0, 3])), "start"),
+        (dict(start=jnp.array([-1, 0])), "start"),  # a device array: checked on the device
+        (dict(goal=jnp.array([0, 1, 2])), "goal"),
+        (dict(goal=jnp.array([1.0, 1.0])), "goal"),
+        (dict(edge_cost=jnp.full((4, 3, 3), -1.0)), "edge_cost"),
+        (dict(heuristic=jnp.full((3, 3), jnp.nan)), "heuristic"),
         (dict(goal=np.array([0.0, 1.0])), "goal"),
         (dict(offsets=np.ones((3, 2), int)), "offsets"),
         (dict(heuristic=np.zeros((2, 2))), "heuristic"),

@@ -28,14 +28,15 @@ SIDES = list(itertools.product((-1, 0, 1), repeat=3))
 
 
 def test_side_flags_and_spread_brute_force():
-    """_reduce_sides: a changed cell in the layer facing each displacement (the whole tile
-    along axes where it is 0); _spread: tile t is active iff a flagged side of a tile
+    """_reduce_sides (and its packed-count form): a changed cell in the layer facing each
+    displacement (the whole tile along axes where it is 0); _spread: tile t is active iff a flagged side of a tile
     t - delta faces it."""
-    ts = (4, 2, 8)
     rng = np.random.default_rng(0)
-    for _ in range(5):
+    for ts in [(4, 2, 8)] * 4 + [(1, 8, 4), (3, 5, 2), (2, 8, 32)]:  # 1, 2 and >= 3 cells
         ch = (rng.random(ts) < 0.03).astype(np.int32)
         got = [int(v) for v in _tiled._reduce_sides(jnp.asarray(ch), ts)]
+        packed = [int(v) for v in _tiled._reduce_sides_packed(jnp.asarray(ch), ts)]
+        assert packed == got
         for s, delta in enumerate(SIDES):
             want = any(
                 all(
@@ -179,7 +180,9 @@ def test_kernel_lowers_to_triton_for_cuda(dtype):
         text = jax.jit(f).trace(*args).lower(lowering_platforms=("cuda",)).as_text()
         assert "xla.gpu.triton" in text and "ojax_relax_tiles" in text
     # the fused round (its own activity, atomics) and the one-program path walk
-    fused = functools.partial(_tiled.relax_tiled, fused=True, reload=True, interpret=False)
+    fused = functools.partial(
+        _tiled.relax_tiled, fused=True, reload=True, packed=True, interpret=False
+    )
     h0 = jnp.zeros((), dtype)
     args = (c, h0, z, z + 5, (n,) * 3, offsets, jnp.asarray(True))
     text = jax.jit(fused, static_argnums=(4, 5)).trace(*args).lower(lowering_platforms=("cuda",))
@@ -222,7 +225,12 @@ def variant_reference():
 
 
 @pytest.mark.parametrize(
-    "kw", [{"reload": True}, {"fused": True}, {"fused": True, "reload": True, "unroll": 3}]
+    "kw",
+    [
+        {"reload": True},
+        {"fused": True},
+        {"fused": True, "reload": True, "unroll": 3, "packed": True},
+    ],
 )
 def test_tiled_variants_match_scipy(kw, variant_reference):
     """Each kernel variant (costs re-read per sweep; activity read by the kernel itself,

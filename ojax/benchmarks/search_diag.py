@@ -148,6 +148,10 @@ TILED_VARIANTS = {
     # H200, same day: fused (2, 8, 32) 2.45 ms, the best; (2, 4, 32) 2.49, (4, 4, 32) 2.91,
     # (1, 8, 32) 3.36 (101 rounds), 3 sweeps 2.80; volatile label loads lost (3.16)
     "nf_2x8x32": ((2, 8, 32), 4, 2, 4, False, False, False),
+    "fused_u4_2x8x32_packed": ((2, 8, 32), 4, 4, 4, False, False, True, False, True),
+    "fused_u4_2x8x16_packed": ((2, 8, 16), 4, 4, 4, False, False, True, False, True),
+    "fused_u4_4x8x32_packed": ((4, 8, 32), 4, 4, 4, False, False, True, False, True),
+    "fused_u4_2x4x32_packed": ((2, 4, 32), 4, 4, 4, False, False, True, False, True),
 }
 
 
@@ -276,6 +280,36 @@ def tiled(argv) -> dict:
     return out
 
 
+def api_parts(argv) -> dict:
+    """Where the public call's time goes beyond the jitted search: the jitted private
+    solve (10^6 and 400 path rows) against the public call (same rows), and both on a
+    tiny 8^3 grid (fixed overheads). ``argv = [n, OUT.json]``."""
+    from ojax.chunkstore import save_json_atomic
+
+    n = int(argv[0])
+    out = {"device": str(jax.devices()[0].device_kind), "n": n, "jax": jax.__version__}
+    h0 = jnp.zeros((), jnp.float32)
+
+    def grid(m):
+        offs, cost = bs.random_grid(m)
+        c = jnp.asarray(cost)
+        st = tuple(tuple(int(v) for v in o) for o in offs)
+        s, g = jnp.zeros(3, jnp.int32), jnp.full(3, m - 1, jnp.int32)
+        eng = ("tiled", (2, 8, 32), 4, 4, 4, False, False, True)
+        for rows in (m**3, 4 * m):
+            static = (st, rows, 8, "doubling", eng)
+            out[f"n{m}_solve_rows{rows}_ms"] = T(lambda: search._solve(c, s, g, h0, static))  # noqa: B023
+            out[f"n{m}_api_rows{rows}_ms"] = T(
+                lambda: ojax.shortest_path(c, offs, s, g, max_len=rows)  # noqa: B023
+            )
+            print(m, rows, {k: v for k, v in out.items() if k.startswith(f"n{m}")}, flush=True)
+            save_json_atomic(argv[1], out)
+
+    for m in (n, 8):
+        grid(m)
+    return out
+
+
 def ptx_report(names) -> None:
     """Compile the kernel of each named variant (16^3 grid) with XLA dumps and print
     ptxas's resource report (registers, spills). Run with XLA_FLAGS=--xla_dump_to=DIR."""
@@ -301,7 +335,9 @@ def ptx_report(names) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) > 1 and sys.argv[1] == "ptx":
+    if len(sys.argv) > 3 and sys.argv[3] == "api_parts":
+        api_parts(sys.argv[1:])
+    elif len(sys.argv) > 1 and sys.argv[1] == "ptx":
         ptx_report(sys.argv[2:])
     elif len(sys.argv) > 3 and sys.argv[3] == "tiled":
         tiled(sys.argv[1:])
