@@ -27,6 +27,14 @@ counts only where ``d + h < UB`` (the A* pruning argument of :mod:`ojax._blocks`
 round in which no tile changed ends at the optimum at the goal. Rounds are bounded by the
 node count (a round does at least the work of one Jacobi step).
 
+Variants (static options of :func:`relax_tiled`; the public defaults, measured fastest for
+one search on H100s and an H200, are fused rounds with packed flags): *fused* rounds, where
+each program derives its activity from the previous round's flags (one int32 bit mask per
+tile, ping-pong buffers), so a round is one launch and the activity is the same function of
+the flags; *packed* side flags (:func:`_reduce_sides_packed`, a few sum reductions instead
+of 39 max reductions, the same flags); one program per tile and member, or a member loop in
+a tile's program (pairs sharing the costs); members with costs of their own.
+
 Only for unit moves (``|o| <= 1`` per axis) in 3-D, float32 or float64; other problems
 use :mod:`ojax._blocks` or :mod:`ojax._dense`. On the CPU the kernel runs in Pallas's
 interpreter (tests only: slow).

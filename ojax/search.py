@@ -59,6 +59,14 @@ from jax import lax
 from ojax._backtrack import _backtrack, _backtrack_doubling, _backtrack_kernel
 from ojax._blocks import pad_grid, relax_blocks
 from ojax._dense import _incoming, _relax, _shift
+from ojax._inputs import (
+    _NEGATIVE_COST,
+    _any_nan,
+    _any_negative_or_nan,
+    _concrete,
+    _out_of_grid,
+    _outside,
+)
 from ojax._tiled import relax_tiled, supports_tiled, tiled_options
 from ojax.design import Array
 
@@ -336,40 +344,6 @@ def _eval_heuristic(heuristic, shape, goal):
     """heuristic(coords, goal) as one compiled computation (not op by op)."""
     coords = jnp.stack(jnp.meshgrid(*[jnp.arange(n) for n in shape], indexing="ij"), -1)
     return jnp.asarray(heuristic(coords, goal))
-
-
-@jax.jit
-def _any_negative_or_nan(c):
-    # two float reductions (vectorized) instead of a boolean one: the sum is NaN iff a
-    # cost is NaN or both +inf and -inf occur, and -inf is caught by the minimum
-    return (jnp.min(c) < 0) | jnp.isnan(jnp.sum(c))
-
-
-@jax.jit
-def _any_nan(h):
-    return jnp.any(jnp.isnan(h))
-
-
-@functools.partial(jax.jit, static_argnums=1)
-def _outside(p, shape):
-    return jnp.any((p < 0) | (p >= jnp.asarray(shape)))
-
-
-_NEGATIVE_COST = "edge_cost must be >= 0 or inf (valid range [0, inf]); got negative/NaN"
-
-
-def _out_of_grid(name, p, shape):
-    return lambda: f"{name} must lie in the grid [0, {tuple(shape)}), got {np.asarray(p)}"
-
-
-def _concrete(x) -> np.ndarray | None:
-    """NumPy value of ``x`` when it is concrete (not traced), else None."""
-    if isinstance(x, jax.core.Tracer):
-        return None
-    try:
-        return np.asarray(x)
-    except Exception:  # noqa: BLE001 - any non-materialisable value is "traced"
-        return None
 
 
 def shortest_path(

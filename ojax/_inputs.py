@@ -1,0 +1,53 @@
+"""Input checks of :func:`ojax.shortest_path` that need values: small jitted reductions on
+the device, read back together after the search is dispatched."""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+__all__ = [
+    "_NEGATIVE_COST",
+    "_any_nan",
+    "_any_negative_or_nan",
+    "_concrete",
+    "_out_of_grid",
+    "_outside",
+]
+
+
+@jax.jit
+def _any_negative_or_nan(c):
+    # two float reductions (vectorized) instead of a boolean one: the sum is NaN iff a
+    # cost is NaN or both +inf and -inf occur, and -inf is caught by the minimum
+    return (jnp.min(c) < 0) | jnp.isnan(jnp.sum(c))
+
+
+@jax.jit
+def _any_nan(h):
+    return jnp.any(jnp.isnan(h))
+
+
+@functools.partial(jax.jit, static_argnums=1)
+def _outside(p, shape):
+    return jnp.any((p < 0) | (p >= jnp.asarray(shape)))
+
+
+_NEGATIVE_COST = "edge_cost must be >= 0 or inf (valid range [0, inf]); got negative/NaN"
+
+
+def _out_of_grid(name, p, shape):
+    return lambda: f"{name} must lie in the grid [0, {tuple(shape)}), got {np.asarray(p)}"
+
+
+def _concrete(x) -> np.ndarray | None:
+    """NumPy value of ``x`` when it is concrete (not traced), else None."""
+    if isinstance(x, jax.core.Tracer):
+        return None
+    try:
+        return np.asarray(x)
+    except Exception:  # noqa: BLE001 - any non-materialisable value is "traced"
+        return None
