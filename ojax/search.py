@@ -200,7 +200,13 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
             G = jnp.stack(jnp.unravel_index(gfb, shape), -1).astype(jnp.int32)
             d0b = d0 if d_b else jnp.broadcast_to(d0, (B,) + d0.shape)
             valid = d0b[(jnp.arange(B),) + tuple(S.T)] == 0
-            out = relax_tiled(c, h, S, G, shape, offsets, valid, **tiled_kw)
+            # Batches run unfused (XLA spreads the flags between rounds): on an H100, 64
+            # pairs took 33.5 ms with a member loop in each tile's program against 51.5 ms
+            # fused (one program per tile and member; its idle programs still read 27 flag
+            # words each), and 64 cost arrays 49.9 against 56.9 ms (BENCHMARKS.md; measured
+            # with 2 rounds per host sync, as here, and the max-reduction side flags).
+            kw = {**tiled_kw, "fused": False, "unroll": 2}
+            out = relax_tiled(c, h, S, G, shape, offsets, valid, **kw)
             return out, (True, True, True)
         if c_b:  # different costs per member: nothing to share
             axes = tuple(0 if b else None for b in in_batched)
@@ -396,9 +402,11 @@ def shortest_path(
             blocks, clipped to [16, 256]; 512 elsewhere.
         tile: cells per axis of a tile (static, ``engine="tiled"``; powers of two,
             default (2, 8, 32), the fastest measured on an H100 and an H200). The
-            tiled engine runs fused rounds (each tile program reads the previous
-            round's side flags itself: one kernel launch per round, 4 rounds per host
-            synchronisation) and, for batches, one program per tile and member.
+            tiled engine runs one search in fused rounds (each tile program reads the
+            previous round's side flags itself: one kernel launch per round, 4 rounds
+            per host synchronisation) and a batch in unfused rounds (pairs: a member
+            loop in each tile's program; cost arrays: one program per tile and member),
+            the faster layouts measured on an H100.
         local: Gauss-Seidel sweeps of an active tile per round (static,
             ``engine="tiled"``; default 4).
         extract: path read-back (static): ``"loop"`` (a sequential walk, 8 hops per
