@@ -61,12 +61,15 @@ _SIDES = list(itertools.product((-1, 0, 1), repeat=3))  # displacement of each s
 
 _OPTIONS = (
     "tile", "local", "unroll", "num_warps", "reload", "grid_members", "fused", "cg", "packed",
+    "batch_fused",
 )  # fmt: skip
 
 
 def tiled_options(engine) -> dict:
-    """Keyword arguments of :func:`relax_tiled` from an engine tuple
-    ``("tiled", tile, local, unroll, num_warps[, reload, grid_members, fused, cg, packed])``."""
+    """Keyword arguments of :func:`relax_tiled` from an engine tuple ``("tiled", tile,
+    local, unroll, num_warps[, reload, grid_members, fused, cg, packed, batch_fused])``;
+    ``batch_fused`` (not an argument of :func:`relax_tiled`: pop it) keeps batches in
+    fused rounds (by default they run unfused, see :func:`ojax.search._fixed_point`)."""
     if len(engine) - 1 > len(_OPTIONS):
         raise ValueError(f"a tiled engine tuple has at most {len(_OPTIONS) + 1} entries")
     return dict(zip(_OPTIONS, engine[1:], strict=False))
@@ -373,6 +376,10 @@ def relax_tiled(
     goal = jnp.asarray(goal, jnp.int32).reshape(-1, 3)
     B = start.shape[0]
     own_costs = cost.ndim == 5  # (B, K, X, Y, Z)
+    if own_costs and cost.shape[0] != B:
+        raise ValueError(f"cost has {cost.shape[0]} members, start/goal {B}")
+    if h.ndim == 4 and h.shape[0] not in (1, B):
+        raise ValueError(f"h has {h.shape[0]} members, start/goal {B}")
     grid_members = (grid_members or fused or own_costs) and B > 1
     valid_start = jnp.broadcast_to(jnp.asarray(valid_start), (B,))
     ts, nt, Dshape = tile_geometry(shape, tile)

@@ -139,11 +139,13 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
 
     One problem: edge_cost (K, *grid), h () or (*grid), d0 (*grid), goal (ndim,).
     ``engine``: static ``("blocks", block, chunk, unroll, local)`` (:func:`ojax._blocks.relax_blocks`),
-    ``("tiled", tile, local, unroll, num_warps)`` (:func:`ojax._tiled.relax_tiled`) or None /
+    ``("tiled", tile, local, unroll, num_warps, ...)`` (the options of
+    :func:`ojax._tiled.tiled_options`, :func:`ojax._tiled.relax_tiled`) or None /
     ``("dense",)`` (dense steps, :func:`ojax._dense._relax`, growing boxes if ``boxes``).
     Batches: on the CPU with the block-sparse engine the members run one after the
-    other (``lax.map``). Otherwise, under ``vmap`` over start/goal pairs with shared
-    costs the members run in one tiled kernel (tiled engine) or as one trailing batch
+    other (``lax.map``). With the tiled engine every batch (pairs, cost arrays, both)
+    runs in one kernel per round, unfused unless ``batch_fused``. Otherwise, under
+    ``vmap`` over start/goal pairs with shared costs the members are one trailing batch
     axis of the dense :func:`_relax` (each cost read once per step for all of them);
     other batchings use the ordinary ``vmap`` of the one-problem solve.
 
@@ -156,6 +158,7 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     blocks = engine is not None and engine[0] == "blocks"
     tiled = engine is not None and engine[0] == "tiled"
     tiled_kw = tiled_options(engine) if tiled else {}
+    batch_fused = tiled_kw.pop("batch_fused", False)  # batches run unfused unless asked
 
     def one(c, h, d0, gf, s):
         if tiled:
@@ -204,8 +207,10 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
             # pairs took 33.5 ms with a member loop in each tile's program against 51.5 ms
             # fused (one program per tile and member; its idle programs still read 27 flag
             # words each), and 64 cost arrays 49.9 against 56.9 ms (BENCHMARKS.md; measured
-            # with 2 rounds per host sync, as here, and the max-reduction side flags).
-            kw = {**tiled_kw, "fused": False, "unroll": 2}
+            # with 2 rounds per host sync, as here, and the max-reduction side flags; the
+            # packed flags, the same flags with fewer reductions, were measured only for
+            # one search: 2.57 against 2.78 ms).
+            kw = tiled_kw if batch_fused else {**tiled_kw, "fused": False, "unroll": 2}
             out = relax_tiled(c, h, S, G, shape, offsets, valid, **kw)
             return out, (True, True, True)
         if c_b:  # different costs per member: nothing to share
@@ -458,8 +463,12 @@ def shortest_path(
                 raise ValueError(
                     f"{name} must be an int array of shape ({ndim},), got {p.dtype} {p.shape}"
                 )
-            checks.append((_outside(p, tuple(shape)), _out_of_grid(name, p, shape)))
-            continue
+            flag = _outside(p, tuple(shape))
+            if not isinstance(flag, jax.core.Tracer):
+                checks.append((flag, _out_of_grid(name, p, shape)))
+                continue
+            # under an outer trace a concrete device value is read on the host (once, at
+            # trace time)
         p_np = np.asarray(p)
         if p_np.shape != (ndim,) or not np.issubdtype(p_np.dtype, np.integer):
             raise ValueError(f"{name} must be an int array of shape ({ndim},), got {p_np!r}")
@@ -533,8 +542,10 @@ def shortest_path(
         offs_in[0, 0] = 1
     offs_t = tuple(tuple(int(v) for v in o) for o in offs_in)
     static = (offs_t, max_len, int(inner), extract, eng)
-    res = _solve(cost_in, jnp.asarray(start), jnp.asarray(goal), h, static)
+    # the flags are stacked before the search is dispatched, so reading them waits for
+    # the checks only, not for the search
     flags = jnp.stack([f for f, _ in checks]) if checks else None
+    res = _solve(cost_in, jnp.asarray(start), jnp.asarray(goal), h, static)
     # (under an outer jit even a closed-over constant's check is traced: skip it then)
     if flags is not None and not isinstance(flags, jax.core.Tracer):
         for bad, (_, message) in zip(np.asarray(flags), checks, strict=True):

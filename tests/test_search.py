@@ -214,6 +214,21 @@ def test_float32_default():
     )
 
 
+def test_device_start_checked_under_jit():
+    """A concrete device start outside the grid raises also while an outer jit traces the
+    call (it is read on the host then); a valid one gives the optimum."""
+    offsets = ojax.grid_offsets(2, 4)
+    bad = jnp.array([-1, 0])
+    with pytest.raises(ValueError, match="start"):
+        jax.jit(lambda c: ojax.shortest_path(c, offsets, bad, jnp.array([2, 2])))(
+            jnp.ones((4, 3, 3))
+        )
+    r = jax.jit(lambda c: ojax.shortest_path(c, offsets, jnp.array([0, 0]), jnp.array([2, 2])))(
+        jnp.ones((4, 3, 3))
+    )
+    assert float(r.cost) == 4.0
+
+
 @pytest.mark.parametrize(
     "kwargs, field",
     [

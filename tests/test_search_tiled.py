@@ -34,8 +34,10 @@ def test_side_flags_and_spread_brute_force():
     rng = np.random.default_rng(0)
     for ts in [(4, 2, 8)] * 4 + [(1, 8, 4), (3, 5, 2), (2, 8, 32)]:  # 1, 2 and >= 3 cells
         ch = (rng.random(ts) < 0.03).astype(np.int32)
-        got = [int(v) for v in _tiled._reduce_sides(jnp.asarray(ch), ts)]
-        packed = [int(v) for v in _tiled._reduce_sides_packed(jnp.asarray(ch), ts)]
+        sides = jax.jit(_tiled._reduce_sides, static_argnums=1)
+        got = [int(v) for v in sides(jnp.asarray(ch), ts)]
+        packed_sides = jax.jit(_tiled._reduce_sides_packed, static_argnums=1)
+        packed = [int(v) for v in packed_sides(jnp.asarray(ch), ts)]
         assert packed == got
         for s, delta in enumerate(SIDES):
             want = any(
@@ -186,6 +188,20 @@ def test_kernel_lowers_to_triton_for_cuda(dtype):
     h0 = jnp.zeros((), dtype)
     args = (c, h0, z, z + 5, (n,) * 3, offsets, jnp.asarray(True))
     text = jax.jit(fused, static_argnums=(4, 5)).trace(*args).lower(lowering_platforms=("cuda",))
+    assert "ojax_relax_tiles" in text.as_text()
+    # cost arrays per member (the public cost-batch layout): one program per tile and member
+    own = functools.partial(_tiled.relax_tiled, packed=True, interpret=False)
+    S3 = jnp.zeros((3, 3), jnp.int32)
+    args = (
+        jnp.ones((3, 26) + (n,) * 3, dtype),
+        h0,
+        S3,
+        S3 + 5,
+        (n,) * 3,
+        offsets,
+        jnp.ones(3, bool),
+    )
+    text = jax.jit(own, static_argnums=(4, 5)).trace(*args).lower(lowering_platforms=("cuda",))
     assert "ojax_relax_tiles" in text.as_text()
     pred = jnp.zeros((n,) * 3, jnp.int8)
     walk = functools.partial(_backtrack_kernel, max_len=50, interpret=False)

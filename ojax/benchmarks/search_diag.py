@@ -247,8 +247,9 @@ def tiled(argv) -> dict:
     cs = jax.block_until_ready(lengths * u)
     del u
 
-    def batches(name, v):
-        static = (st, L, 8, "kernel", _engine(v))
+    def batches(name, v):  # a fused variant keeps its batches fused (batch_fused)
+        full = tuple(v) + (False,) * (9 - len(v)) + (bool(v[6]),)
+        static = (st, L, 8, "kernel", _engine(full))
         one = jax.jit(lambda c, s, g: search._solve(c, s, g, h0, static))
         pairs = jax.jit(jax.vmap(lambda s, g: search._solve(c, s, g, h0, static)))
         costs = jax.jit(jax.vmap(lambda cc: search._solve(cc, S[0], G[0], h0, static)))
