@@ -211,24 +211,36 @@ def test_kernel_lowers_to_triton_for_cuda(dtype):
 
 
 def _variant_cases():
-    """(costs, starts, goals, scipy optima): one problem, 3 pairs sharing the costs, 2
-    members with costs of their own."""
-    offsets, costs, s, g = random_cost_batch(2)
+    """(costs, starts, goals, valid starts, scipy optima): one problem, 3 pairs sharing the
+    costs (the last with an invalid start), 2 members with costs of their own; 6-connected
+    (a smaller kernel: faster to interpret; the variants do not depend on the moves)."""
+    offsets = ojax.grid_offsets(3, 6)
+    costs = np.random.default_rng(5).uniform(1.0, 2.0, (2, 6, 6, 7, 5))
+    costs[:, :, 2, 1:, :] = np.inf  # a wall with gaps: paths bend
+    s, g = np.array([0, 6, 0]), np.array([5, 0, 4])
     S = np.array([[0, 6, 0], [5, 0, 4], [2, 3, 1]])
     G = np.array([[5, 0, 4], [0, 0, 0], [2, 3, 1]])
-    cases = [(costs[0], s, g, [scipy_cost(costs[0], offsets, s, g)])]
-    cases.append((costs[1], S, G, [scipy_cost(costs[1], offsets, S[i], G[i]) for i in range(3)]))
+    ok = np.array([True, True, False])
+    cases = [(costs[0], s, g, None, [scipy_cost(costs[0], offsets, s, g)])]
+    ref = [scipy_cost(costs[1], offsets, S[i], G[i]) if ok[i] else np.inf for i in range(3)]
+    cases.append((costs[1], S, G, ok, ref))
     cases.append(
-        (costs, S[:2], G[:2], [scipy_cost(costs[i], offsets, S[i], G[i]) for i in range(2)])
+        (costs, S[:2], G[:2], None, [scipy_cost(costs[i], offsets, S[i], G[i]) for i in range(2)])
     )
     return offsets, cases
 
 
-def _relax_variant(offsets, c, S, G, **kw):
+def _relax_variant(offsets, c, S, G, ok, **kw):
+    """relax_tiled with a per-member Manhattan heuristic (admissible: costs >= 1 per move)."""
     shape = c.shape[-3:]
     offs = tuple(tuple(int(v) for v in o) for o in offsets)
-    valid = jnp.ones((len(S),), bool) if np.ndim(S) == 2 else jnp.asarray(True)
-    h = jnp.zeros((), c.dtype)
+    if np.ndim(S) == 2:
+        valid = jnp.asarray(np.ones(len(S), bool) if ok is None else ok)
+    else:
+        valid = jnp.asarray(True)
+    grid = np.stack(np.meshgrid(*map(np.arange, shape), indexing="ij"), -1)
+    h = np.abs(grid[None] - np.reshape(G, (-1, 1, 1, 1, 3))).sum(-1).astype(float)
+    h = jnp.asarray(h if np.ndim(S) == 2 else h[0])
     S, G = jnp.asarray(S, jnp.int32), jnp.asarray(G, jnp.int32)
     return _tiled.relax_tiled(jnp.asarray(c), h, S, G, shape, offs, valid, (2, 2, 4), 2, **kw)
 
@@ -237,30 +249,32 @@ def _relax_variant(offsets, c, S, G, **kw):
 def variant_reference():
     """The cases and the default kernel's labels and round counts on them."""
     offsets, cases = _variant_cases()
-    return offsets, cases, [_relax_variant(offsets, c, S, G)[:2] for c, S, G, _ in cases]
+    return offsets, cases, [_relax_variant(offsets, c, S, G, ok)[:2] for c, S, G, ok, _ in cases]
 
 
 @pytest.mark.parametrize(
     "kw",
     [
-        {"reload": True},
+        {"reload": True, "packed": True, "grid_members": True},
         {"fused": True},
         {"fused": True, "reload": True, "unroll": 3, "packed": True},
     ],
 )
 def test_tiled_variants_match_scipy(kw, variant_reference):
-    """Each kernel variant (costs re-read per sweep; activity read by the kernel itself,
-    one program per tile and member) for one problem, 3 pairs sharing the costs and 2
-    members with costs of their own: the optimum (scipy) at every goal, the default
-    kernel's labels there; in the sequential interpreter also its round counts."""
+    """Each kernel variant (costs re-read per sweep, packed side flags, activity read by
+    the kernel itself, one program per tile and member) for one problem, 3 pairs sharing
+    the costs (one with an invalid start) and 2 members with costs of their own, with a
+    heuristic per member: the optimum (scipy) at every goal; in the sequential interpreter
+    the default kernel's labels everywhere and its round counts."""
     offsets, cases, refs = variant_reference
-    for (c, S, G, opt), (d0, rounds0) in zip(cases, refs, strict=True):
-        d, rounds, _ = _relax_variant(offsets, c, S, G, **kw)
+    for (c, S, G, ok, opt), (d0, rounds0) in zip(cases, refs, strict=True):
+        d, rounds, _ = _relax_variant(offsets, c, S, G, ok, **kw)
         d = np.asarray(d).reshape((-1,) + c.shape[-3:])
         d0 = np.asarray(d0).reshape(d.shape)
         for b, ref in enumerate(opt):
             gb = tuple(np.reshape(G, (-1, 3))[b])
             np.testing.assert_allclose(d[b][gb], ref, rtol=1e-12)
             assert d0[b][gb] == d[b][gb]
-        if not ON_GPU:
+        if not ON_GPU:  # sequential tiles: the same labels everywhere, the same rounds
+            np.testing.assert_array_equal(d, d0)
             np.testing.assert_array_equal(np.asarray(rounds), np.asarray(rounds0))
