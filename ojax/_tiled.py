@@ -197,8 +197,8 @@ def _round_kernel(
     previous round's side flags itself (no separate spread between rounds; needs
     ``grid_members`` or B == 1) and records the round in a per-member counter.
     ``own_costs``: member b reads cost array b (else all read array 0). ``cg``: labels
-    are read past the SM's L1 cache (from L2), so that a tile sees the labels that other
-    tiles write during the same round sooner.
+    are read with volatile loads (not from the SM's L1 cache), so that a tile sees the
+    labels that other tiles write during the same round sooner.
     """
     from jax.experimental.pallas import triton as plt  # masked store, block barrier, atomics
 
@@ -255,6 +255,9 @@ def _round_kernel(
             for s, v in enumerate(vals):
                 F[b, i, j, l, s] = v
 
+        def zero_flags(b):
+            put_flags(b, [jnp.int32(0)] * len(_SIDES))
+
         def member(b, cin, inside, act):
             b = jnp.asarray(b, jnp.int32)  # a traced index (the store's view needs one)
 
@@ -283,7 +286,7 @@ def _round_kernel(
 
             @pl.when(act == 0)
             def _idle():
-                put_flags(b, [jnp.int32(0)] * len(_SIDES))
+                zero_flags(b)
 
         xs = x0 + lax.broadcasted_iota(jnp.int32, ts, 0)
         ys = y0 + lax.broadcasted_iota(jnp.int32, ts, 1)
@@ -301,7 +304,7 @@ def _round_kernel(
 
         @pl.when(any_ref[i, j, l] == 0)
         def _skip():
-            each_member(lambda b: put_flags(b, [jnp.int32(0)] * len(_SIDES)))
+            each_member(zero_flags)
 
     return kernel
 
@@ -360,7 +363,7 @@ def relax_tiled(
             program. Always on for per-member costs.
         fused: static; each program reads the previous round's side flags itself, so a
             round is one kernel launch (implies ``grid_members`` for B > 1).
-        cg: static; read labels past the L1 cache (see :func:`_round_kernel`).
+        cg: static; read labels with volatile loads (see :func:`_round_kernel`).
         packed: static; side flags from a few sum reductions of packed class counts
             (:func:`_reduce_sides_packed`) instead of 39 max reductions.
 
@@ -411,22 +414,29 @@ def relax_tiled(
     grid = (nt[0] * B,) + nt[1:] if grid_members else nt
     consts = (goal + 1, cost_p) + ((h_p,) if has_h else ())
     n_sides = len(_SIDES)
-    if fused:
-        Fshape = (B,) + tuple(m + 2 for m in nt)  # bit masks, a border of zeros
-        d_index = 2 + len(consts)
-        call = pl.pallas_call(
-            kernel,
-            out_shape=(
-                jax.ShapeDtypeStruct((B,) + Dshape, dtype),
-                jax.ShapeDtypeStruct(Fshape, jnp.int32),
-                jax.ShapeDtypeStruct((B,), jnp.int32),
-            ),
-            grid=grid,
-            input_output_aliases={d_index: 0, d_index + 1: 1, d_index + 2: 2},
-            interpret=interpret,
-            name="ojax_relax_tiles",
-            **extra,
+    d_index = 2 + len(consts)  # the labels (aliased), after the flags in and the consts
+    labels_out = jax.ShapeDtypeStruct((B,) + Dshape, dtype)
+    if fused:  # flag words (bit masks, a border of zeros) and round counters, aliased too
+        Fshape = (B,) + tuple(m + 2 for m in nt)
+        out_shape = (
+            labels_out,
+            jax.ShapeDtypeStruct(Fshape, jnp.int32),
+            jax.ShapeDtypeStruct((B,), jnp.int32),
         )
+        aliases = {d_index: 0, d_index + 1: 1, d_index + 2: 2}
+    else:
+        out_shape = (labels_out, jax.ShapeDtypeStruct((B,) + nt + (n_sides,), jnp.int32))
+        aliases = {d_index: 0}
+    call = pl.pallas_call(
+        kernel,
+        out_shape=out_shape,
+        grid=grid,
+        input_output_aliases=aliases,
+        interpret=interpret,
+        name="ojax_relax_tiles",
+        **extra,
+    )
+    if fused:
         inner_at = (slice(None),) + tuple(slice(1, 1 + m) for m in nt)
         Fa0 = jnp.zeros(Fshape, jnp.int32).at[inner_at].set(seed * ((1 << n_sides) - 1))
 
@@ -443,19 +453,6 @@ def relax_tiled(
         init = (D0, Fa0, jnp.zeros(Fshape, jnp.int32), jnp.zeros(B, jnp.int32), jnp.int32(0))
         D, _, _, rounds, _ = lax.while_loop(cond, body, init)
     else:
-        d_index = 2 + len(consts)
-        call = pl.pallas_call(
-            kernel,
-            out_shape=(
-                jax.ShapeDtypeStruct((B,) + Dshape, dtype),
-                jax.ShapeDtypeStruct((B,) + nt + (n_sides,), jnp.int32),
-            ),
-            grid=grid,
-            input_output_aliases={d_index: 0},
-            interpret=interpret,
-            name="ojax_relax_tiles",
-            **extra,
-        )
         act0 = _spread(jnp.broadcast_to(seed[..., None], seed.shape + (n_sides,)))
         no_any = jnp.zeros((1, 1, 1), jnp.int32)  # per-program activity: not read
 

@@ -15,7 +15,8 @@ every node whose shortest path has <= r hops is exact). Three engines relax one 
   work for a corner-to-corner search on a random 64^3 grid instead of 78).
 * ``engine="tiled"`` (GPU default for 3-D grids with unit moves, :mod:`ojax._tiled`): one
   Pallas/Triton kernel per round; an active tile loads its costs once and runs several
-  Gauss-Seidel sweeps on its cells (31 rounds instead of 128 dense steps on 100^3).
+  Gauss-Seidel sweeps on its cells (51 rounds of (2, 8, 32) tiles instead of 128 dense
+  steps on 100^3).
 * ``engine="dense"`` (:mod:`ojax._dense`; the default elsewhere): every cell of a growing
   box around the start per step (the box holds every node within S moves after S
   steps), checked every ``inner`` steps; the steps write into a second label buffer.
@@ -30,11 +31,11 @@ therefore relaxed with its final label. (Relaxing the edges of the other nodes t
 harmless: labels stay upper bounds.) The zero heuristic already ignores every node
 farther than the goal.
 
-Batches: on the CPU, block-sparse members run one after the other (``lax.map``). Under
-``vmap`` over start/goal pairs with shared costs, the tiled engine runs all members in
-one kernel per round (a tile's costs loaded once for all of them); the other engines off
-the CPU (and ``engine="dense"``) make the members a trailing (fastest varying) axis of
-dense labels, so each step reads every cost once for the whole batch; a member's labels
+Batches: on the CPU, block-sparse members run one after the other (``lax.map``). The
+tiled engine runs every batch (start/goal pairs, cost arrays) in one kernel per round
+(pairs sharing the costs: a tile's costs loaded once for all of them). Under ``vmap``
+over start/goal pairs with shared costs, the other engines off the CPU (and
+``engine="dense"``) make the members a trailing (fastest varying) axis of dense labels, so each step reads every cost once for the whole batch; a member's labels
 freeze at its own convergence, so its result equals the one-at-a-time result. Other
 batchings use the ordinary ``vmap``.
 

@@ -177,37 +177,31 @@ def test_kernel_lowers_to_triton_for_cuda(dtype):
     def pairs(c, S, G, h):
         return _tiled.relax_tiled(c, h, S, G, (n,) * 3, offsets, jnp.ones(3, bool), interpret=False)
 
+    def cuda_text(f, *args, static=()):  # the module lowered for CUDA, as text
+        lowered = jax.jit(f, static_argnums=static).trace(*args)
+        return lowered.lower(lowering_platforms=("cuda",)).as_text()
+
     z = jnp.zeros(3, jnp.int32)
-    for f, args in ((one, (c, z, z + 5)), (pairs, (c, jnp.zeros((3, 3), jnp.int32), jnp.ones((3, 3), jnp.int32), jnp.zeros((3, n, n, n), dtype)))):  # fmt: skip
-        text = jax.jit(f).trace(*args).lower(lowering_platforms=("cuda",)).as_text()
+    S3 = jnp.zeros((3, 3), jnp.int32)
+    for f, args in ((one, (c, z, z + 5)), (pairs, (c, S3, S3 + 1, jnp.zeros((3, n, n, n), dtype)))):
+        text = cuda_text(f, *args)
         assert "xla.gpu.triton" in text and "ojax_relax_tiles" in text
-    # the fused round (its own activity, atomics) and the one-program path walk
+    h0 = jnp.zeros((), dtype)
+    grid = ((n,) * 3, offsets)
+    # the fused round (its own activity, atomics)
     fused = functools.partial(
         _tiled.relax_tiled, fused=True, reload=True, packed=True, interpret=False
     )
-    h0 = jnp.zeros((), dtype)
-    args = (c, h0, z, z + 5, (n,) * 3, offsets, jnp.asarray(True))
-    text = jax.jit(fused, static_argnums=(4, 5)).trace(*args).lower(lowering_platforms=("cuda",))
-    assert "ojax_relax_tiles" in text.as_text()
+    args = (c, h0, z, z + 5, *grid, jnp.asarray(True))
+    assert "ojax_relax_tiles" in cuda_text(fused, *args, static=(4, 5))
     # cost arrays per member (the public cost-batch layout): one program per tile and member
     own = functools.partial(_tiled.relax_tiled, packed=True, interpret=False)
-    S3 = jnp.zeros((3, 3), jnp.int32)
-    args = (
-        jnp.ones((3, 26) + (n,) * 3, dtype),
-        h0,
-        S3,
-        S3 + 5,
-        (n,) * 3,
-        offsets,
-        jnp.ones(3, bool),
-    )
-    text = jax.jit(own, static_argnums=(4, 5)).trace(*args).lower(lowering_platforms=("cuda",))
-    assert "ojax_relax_tiles" in text.as_text()
-    pred = jnp.zeros((n,) * 3, jnp.int8)
+    args = (jnp.ones((3, 26) + (n,) * 3, dtype), h0, S3, S3 + 5, *grid, jnp.ones(3, bool))
+    assert "ojax_relax_tiles" in cuda_text(own, *args, static=(4, 5))
+    # the one-program path walk
     walk = functools.partial(_backtrack_kernel, max_len=50, interpret=False)
-    off = jnp.asarray(offsets, jnp.int32)
-    text = jax.jit(walk).trace(pred, off, z, z + 5, True).lower(lowering_platforms=("cuda",))
-    assert "ojax_backtrack" in text.as_text()
+    pred, off = jnp.zeros((n,) * 3, jnp.int8), jnp.asarray(offsets, jnp.int32)
+    assert "ojax_backtrack" in cuda_text(walk, pred, off, z, z + 5, True)
 
 
 def _variant_cases():

@@ -115,8 +115,10 @@ def main(argv) -> dict:
     return out
 
 
-# name -> (tile, local sweeps, rounds per loop iteration, warps, reload costs per sweep,
-# one program per tile and member, fused activity); the most informative first
+# name -> the options of ojax._tiled.tiled_options after "tiled": (tile, local sweeps,
+# rounds per loop iteration, warps, reload costs per sweep, one program per tile and
+# member, fused activity[, volatile label loads, packed side flags]); the most
+# informative first
 TILED_VARIANTS = {
     "base": ((4, 8, 32), 4, 2, 4, False, False, False),
     "w8": ((4, 8, 32), 4, 2, 8, False, False, False),
@@ -132,7 +134,7 @@ TILED_VARIANTS = {
     "fused_u4_8x8x16_reload_w8": ((8, 8, 16), 4, 4, 8, True, False, True),
     "fused_u4_4x8x64_reload_w8": ((4, 8, 64), 4, 4, 8, True, False, True),
     "fused_u4_l2_reload_w8": ((4, 8, 32), 2, 4, 8, True, False, True),
-    # H100, 12 Dec 2026 (second session): fused (2, 8, 32) 2.98 ms (51 rounds) against
+    # H100, 12 Dec 2026 (third tiled session): fused (2, 8, 32) 2.98 ms (51 rounds) against
     # 4.06 ms for "base" in the same run; reloading costs and 8 warps lost everywhere
     "fused_u4_2x4x32": ((2, 4, 32), 4, 4, 4, False, False, True),
     "fused_u4_1x8x32": ((1, 8, 32), 4, 4, 4, False, False, True),
@@ -311,35 +313,9 @@ def api_parts(argv) -> dict:
     return out
 
 
-def ptx_report(names) -> None:
-    """Compile the kernel of each named variant (16^3 grid) with XLA dumps and print
-    ptxas's resource report (registers, spills). Run with XLA_FLAGS=--xla_dump_to=DIR."""
-    from ojax import _tiled
-
-    n = 16
-    offs, cost = bs.random_grid(n)
-    c = jnp.asarray(cost)
-    st = tuple(tuple(int(v) for v in o) for o in offs)
-    s, g = jnp.zeros(3, jnp.int32), jnp.full(3, n - 1, jnp.int32)
-    for name in names:
-        v = TILED_VARIANTS[name]
-        kw = _tiled.tiled_options(_engine(v))
-
-        def relax(c, kw=kw):
-            return _tiled.relax_tiled(
-                c, jnp.zeros((), c.dtype), s, g, (n,) * 3, st, jnp.asarray(True), **kw
-            )
-
-        relax.__name__ = f"ptx_{name}"
-        jax.block_until_ready(jax.jit(relax)(c))
-        print("compiled", name, flush=True)
-
-
 if __name__ == "__main__":
     if len(sys.argv) > 3 and sys.argv[3] == "api_parts":
         api_parts(sys.argv[1:])
-    elif len(sys.argv) > 1 and sys.argv[1] == "ptx":
-        ptx_report(sys.argv[2:])
     elif len(sys.argv) > 3 and sys.argv[3] == "tiled":
         tiled(sys.argv[1:])
     else:
