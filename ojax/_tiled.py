@@ -61,15 +61,17 @@ _SIDES = list(itertools.product((-1, 0, 1), repeat=3))  # displacement of each s
 
 _OPTIONS = (
     "tile", "local", "unroll", "num_warps", "reload", "grid_members", "fused", "cg", "packed",
-    "batch_fused",
+    "batch_fused", "batch_worklist", "batch_programs",
 )  # fmt: skip
 
 
 def tiled_options(engine) -> dict:
     """Keyword arguments of :func:`relax_tiled` from an engine tuple ``("tiled", tile,
-    local, unroll, num_warps[, reload, grid_members, fused, cg, packed, batch_fused])``;
-    ``batch_fused`` (not an argument of :func:`relax_tiled`: pop it) keeps batches in
-    fused rounds (by default they run unfused, see :func:`ojax.search._fixed_point`)."""
+    local, unroll, num_warps[, reload, grid_members, fused, cg, packed, batch_fused,
+    batch_worklist, batch_programs])``. The ``batch_*`` entries are not arguments of
+    :func:`relax_tiled` (pop them): batches run in fused rounds (``batch_fused``), or
+    unfused with a list of active items on ``batch_programs`` programs
+    (``batch_worklist``), or else unfused (see :func:`ojax.search._fixed_point`)."""
     if len(engine) - 1 > len(_OPTIONS):
         raise ValueError(f"a tiled engine tuple has at most {len(_OPTIONS) + 1} entries")
     return dict(zip(_OPTIONS, engine[1:], strict=False))
@@ -184,7 +186,8 @@ def _reduce_sides_packed(ch: Array, ts) -> list:
 
 def _round_kernel(
     offsets, ts, shape, local, has_h, barrier, B, h_per_member=False, *, reload=False,
-    grid_members=False, fused=False, own_costs=False, cg=False, packed=False,
+    grid_members=False, fused=False, own_costs=False, cg=False, packed=False, nt=None,
+    worklist=False,
 ):  # fmt: skip
     """The kernel of one round (see the module docstring), for static moves and tiles, and
     B members (start/goal pairs) that share the costs.
@@ -198,13 +201,18 @@ def _round_kernel(
     ``grid_members`` or B == 1) and records the round in a per-member counter.
     ``own_costs``: member b reads cost array b (else all read array 0). ``cg``: labels
     are read with volatile loads (not from the SM's L1 cache), so that a tile sees the
-    labels that other tiles write during the same round sooner.
+    labels that other tiles write during the same round sooner. ``worklist``: a fixed
+    number of programs, program p running items p, p + P, ... of a list of the active
+    (tile, member) items (tile-major, so the members of a tile are adjacent); the flags
+    are bit masks as in fused rounds, written only by the items that ran (the buffer
+    comes in zeroed).
     """
     from jax.experimental.pallas import triton as plt  # masked store, block barrier, atomics
 
     TX, TY, TZ = ts
     X, Y, Z = shape
     per_program = grid_members or B == 1
+    masks = fused or worklist  # flags as one bit mask per tile (bordered buffer)
 
     def each_member(fn):  # fn(b) for b < B (a loop inside the kernel when B > 1)
         if B == 1:
@@ -217,52 +225,57 @@ def _round_kernel(
         if fused:
             r_ref, Fa = refs.pop(0), refs.pop(0)
             any_ref = act_ref = None
+        elif worklist:
+            count_ref, work_ref = refs.pop(0), refs.pop(0)
         else:
             any_ref, act_ref = refs.pop(0), refs.pop(0)
         goal_ref, cost_ref = refs.pop(0), refs.pop(0)
         h_ref = refs.pop(0) if has_h else None
-        n_in = 3 if fused else 1  # aliased inputs (D [, Fb, R]), then the outputs
+        n_in = 3 if fused else 2 if worklist else 1  # aliased inputs, then the outputs
         D, F = refs[n_in], refs[n_in + 1]
         R = refs[n_in + 2] if fused else None
-        p0, j, l = pl.program_id(0), pl.program_id(1), pl.program_id(2)
-        i = p0 // B if grid_members else p0
-        x0, y0, z0 = i * TX, j * TY, l * TZ  # tile origin (grid coordinates)
 
-        def win(ref, lead, dx, dy, dz):  # the tile's window shifted by (dx, dy, dz)
-            at = lead + (pl.ds(x0 + 1 + dx, TX), pl.ds(y0 + 1 + dy, TY), pl.ds(z0 + 1 + dz, TZ))
-            if cg and ref is D and barrier:  # compiled kernel (the interpreter has no L1)
-                return plt.load(D.at[at], volatile=True)
-            return ref[at]
+        def tile(i, j, l):  # the tile's (lexicon of) helpers, for traced tile indices
+            x0, y0, z0 = i * TX, j * TY, l * TZ  # tile origin (grid coordinates)
 
-        def cost_win(b, k, o):  # incoming cost of v by move k: the outgoing cost at v - o_k
-            return win(cost_ref, (b if own_costs else 0, k), -o[0], -o[1], -o[2])
+            def win(ref, lead, dx, dy, dz):  # the tile's window shifted by (dx, dy, dz)
+                at = lead + (
+                    pl.ds(x0 + 1 + dx, TX), pl.ds(y0 + 1 + dy, TY), pl.ds(z0 + 1 + dz, TZ)
+                )  # fmt: skip
+                if cg and ref is D and barrier:  # compiled kernel (the interpreter has no L1)
+                    return plt.load(D.at[at], volatile=True)
+                return ref[at]
 
-        def load_cin(b):
-            return [cost_win(b, k, o) for k, o in enumerate(offsets)]
+            def cost_win(b, k, o):  # incoming cost of v by move k: outgoing cost at v - o_k
+                return win(cost_ref, (b if own_costs else 0, k), -o[0], -o[1], -o[2])
 
-        def active(b):
-            if not fused:
-                return act_ref[b, i, j, l]
-            a = jnp.int32(0)
-            for s, (dx, dy, dz) in enumerate(_SIDES):  # act = OR_s bit s of Fa[t - delta_s]
-                a = jnp.maximum(a, (Fa[b, i + 1 - dx, j + 1 - dy, l + 1 - dz] >> s) & 1)
-            return a
+            def load_cin(b):
+                return [cost_win(b, k, o) for k, o in enumerate(offsets)]
 
-        def put_flags(b, vals):
-            if fused:  # one int32 per tile: bit s = flag of side s
-                F[b, i + 1, j + 1, l + 1] = sum(v << s for s, v in enumerate(vals))
-                return
-            for s, v in enumerate(vals):
-                F[b, i, j, l, s] = v
+            def active(b):
+                if not fused:
+                    return act_ref[b, i, j, l]
+                a = jnp.int32(0)
+                for s, (dx, dy, dz) in enumerate(_SIDES):  # OR_s bit s of Fa[t - delta_s]
+                    a = jnp.maximum(a, (Fa[b, i + 1 - dx, j + 1 - dy, l + 1 - dz] >> s) & 1)
+                return a
 
-        def zero_flags(b):
-            put_flags(b, [jnp.int32(0)] * len(_SIDES))
+            def put_flags(b, vals):
+                if masks:  # one int32 per tile: bit s = flag of side s
+                    F[b, i + 1, j + 1, l + 1] = sum(v << s for s, v in enumerate(vals))
+                    return
+                for s, v in enumerate(vals):
+                    F[b, i, j, l, s] = v
 
-        def member(b, cin, inside, act):
-            b = jnp.asarray(b, jnp.int32)  # a traced index (the store's view needs one)
+            def zero_flags(b):
+                put_flags(b, [jnp.int32(0)] * len(_SIDES))
 
-            @pl.when(act != 0)
-            def _run():
+            xs = x0 + lax.broadcasted_iota(jnp.int32, ts, 0)
+            ys = y0 + lax.broadcasted_iota(jnp.int32, ts, 1)
+            zs = z0 + lax.broadcasted_iota(jnp.int32, ts, 2)
+            inside = (xs < X) & (ys < Y) & (zs < Z)
+
+            def run(b, cin):  # the sweeps of member b in this tile, its flags
                 c = load_cin(b) if cin is None and not reload else cin
                 hb = (b,) if h_per_member else (0,)
                 hh = win(h_ref, hb, 0, 0, 0) if has_h else 0
@@ -284,29 +297,76 @@ def _round_kernel(
                 if fused:
                     plt.atomic_max(R, (b,), r_ref[0] + 1)
 
-            @pl.when(act == 0)
-            def _idle():
-                zero_flags(b)
+            def member(b, cin, act):
+                b = jnp.asarray(b, jnp.int32)  # a traced index (the store's view needs one)
 
-        xs = x0 + lax.broadcasted_iota(jnp.int32, ts, 0)
-        ys = y0 + lax.broadcasted_iota(jnp.int32, ts, 1)
-        zs = z0 + lax.broadcasted_iota(jnp.int32, ts, 2)
-        inside = (xs < X) & (ys < Y) & (zs < Z)
+                @pl.when(act != 0)
+                def _run():
+                    run(b, cin)
+
+                @pl.when(act == 0)
+                def _idle():
+                    zero_flags(b)
+
+            return member, load_cin, active, zero_flags, run
+
+        if worklist:  # program p: items p, p + P, ... of the list
+            p, P = pl.program_id(0), pl.num_programs(0)
+            ny, nz = nt[1], nt[2]
+
+            def item(k, carry):
+                q = work_ref[p + k * P]
+                t, b = q // B, q % B
+                run = tile(t // (ny * nz), (t // nz) % ny, t % nz)[4]
+                run(b, None)
+                return carry
+
+            trips = jnp.maximum(count_ref[0] - p + P - 1, 0) // P
+            lax.fori_loop(0, trips, item, 0)
+            return
+
+        p0, j, l = pl.program_id(0), pl.program_id(1), pl.program_id(2)
+        i = p0 // B if grid_members else p0
+        member, load_cin, active, zero_flags, _ = tile(i, j, l)
         if per_program:  # one member per program (costs loaded inside, if active)
             b = p0 % B if grid_members else 0
-            member(b, None, inside, active(b))
+            member(b, None, active(b))
             return
 
         @pl.when(any_ref[i, j, l] != 0)
         def _tile():
             cin = None if reload else load_cin(0)  # loaded once for all members
-            each_member(lambda b: member(b, cin, inside, active(b)))
+            each_member(lambda b: member(b, cin, active(b)))
 
         @pl.when(any_ref[i, j, l] == 0)
         def _skip():
             each_member(zero_flags)
 
     return kernel
+
+
+def _spread_masks(Fw: Array, nt) -> Array:
+    """(B, nx + 2, ny + 2, nz + 2) bordered flag masks (bit s = side s) -> (B, nx, ny, nz)
+    int32 activity of the next round: act[t] = OR over s of bit s of Fw[t - delta_s]."""
+    act = jnp.zeros((Fw.shape[0],) + tuple(nt), jnp.int32)
+    for s, (dx, dy, dz) in enumerate(_SIDES):
+        w = Fw[:, 1 - dx : 1 - dx + nt[0], 1 - dy : 1 - dy + nt[1], 1 - dz : 1 - dz + nt[2]]
+        act = act | ((w >> s) & 1)
+    return act
+
+
+def _work_list(act: Array):
+    """(B, nx, ny, nz) activity -> (count (1,) int32, (B * T,) int32 items q = tile * B
+    + member of the active ones, tile-major, in the first ``count`` entries)."""
+    flat = jnp.moveaxis(act, 0, -1).reshape(-1) != 0
+    pos = jnp.cumsum(flat.astype(jnp.int32)) - 1
+    W = flat.shape[0]
+    work = (
+        jnp.zeros(W, jnp.int32)
+        .at[jnp.where(flat, pos, W)]
+        .set(jnp.arange(W, dtype=jnp.int32), mode="drop")
+    )
+    return (pos[-1] + 1).reshape(1), work
 
 
 def _spread(F: Array) -> Array:
@@ -338,6 +398,9 @@ def relax_tiled(
     fused: bool = False,
     cg: bool = False,
     packed: bool = False,
+    worklist: bool = False,
+    programs: int = 1024,
+    max_rounds: Array | None = None,
 ):
     """Tiled label correcting for one problem, or B problems sharing the costs or with
     costs of their own (see the module docstring).
@@ -366,6 +429,13 @@ def relax_tiled(
         cg: static; read labels with volatile loads (see :func:`_round_kernel`).
         packed: static; side flags from a few sum reductions of packed class counts
             (:func:`_reduce_sides_packed`) instead of 39 max reductions.
+        worklist: static; each round runs a list of the active (tile, member) items on
+            ``programs`` programs (:func:`_round_kernel`), built by XLA between rounds
+            (for batches: no program per idle tile and member, no member loop in series).
+        programs: static; programs of a ``worklist`` round.
+        max_rounds: () int, traced; stop after this many rounds (rounded up to a multiple
+            of ``unroll``) even if tiles are still active (diagnostics: the labels are then
+            upper bounds, not optima). Default: the node count + 1 (never reached).
 
     Returns:
         (labels ([B,] X, Y, Z), rounds run ([B],) int32, tight predecessors ([B,] X, Y, Z)
@@ -383,11 +453,14 @@ def relax_tiled(
         raise ValueError(f"cost has {cost.shape[0]} members, start/goal {B}")
     if h.ndim == 4 and h.shape[0] not in (1, B):
         raise ValueError(f"h has {h.shape[0]} members, start/goal {B}")
-    grid_members = (grid_members or fused or own_costs) and B > 1
+    if worklist and fused:
+        raise ValueError("worklist rounds are unfused: pass fused=False")
+    grid_members = (grid_members or fused or own_costs) and B > 1 and not worklist
     valid_start = jnp.broadcast_to(jnp.asarray(valid_start), (B,))
     ts, nt, Dshape = tile_geometry(shape, tile)
     dtype = cost.dtype
     N = math.prod(shape)
+    cap = jnp.int32(N + 1) if max_rounds is None else jnp.asarray(max_rounds, jnp.int32)
     has_h = h.ndim > 0
     cost_p = _pad(cost if own_costs else cost[None], shape, ts, nt, jnp.inf)
     h_p = _pad(h.astype(dtype).reshape((-1,) + tuple(shape)), shape, ts, nt, 0) if has_h else None
@@ -404,26 +477,30 @@ def relax_tiled(
     kernel = _round_kernel(
         offsets, ts, shape, int(local), has_h, not interpret, B, hpm,
         reload=reload, grid_members=grid_members, fused=fused, own_costs=own_costs, cg=cg,
-        packed=packed,
+        packed=packed, nt=nt, worklist=worklist,
     )  # fmt: skip
     extra = {}
     if not interpret:
         from jax.experimental.pallas import triton as plt
 
         extra["compiler_params"] = plt.CompilerParams(num_warps=int(num_warps), num_stages=1)
-    grid = (nt[0] * B,) + nt[1:] if grid_members else nt
+    W = B * math.prod(nt)  # (tile, member) items
+    grid = (min(int(programs), W),) if worklist else (nt[0] * B,) + nt[1:] if grid_members else nt
     consts = (goal + 1, cost_p) + ((h_p,) if has_h else ())
     n_sides = len(_SIDES)
     d_index = 2 + len(consts)  # the labels (aliased), after the flags in and the consts
     labels_out = jax.ShapeDtypeStruct((B,) + Dshape, dtype)
-    if fused:  # flag words (bit masks, a border of zeros) and round counters, aliased too
-        Fshape = (B,) + tuple(m + 2 for m in nt)
+    Fshape = (B,) + tuple(m + 2 for m in nt)  # flag bit masks with a border of zeros
+    if fused:  # flag words and round counters, aliased too
         out_shape = (
             labels_out,
             jax.ShapeDtypeStruct(Fshape, jnp.int32),
             jax.ShapeDtypeStruct((B,), jnp.int32),
         )
         aliases = {d_index: 0, d_index + 1: 1, d_index + 2: 2}
+    elif worklist:  # flag words, aliased to a zeroed input
+        out_shape = (labels_out, jax.ShapeDtypeStruct(Fshape, jnp.int32))
+        aliases = {d_index: 0, d_index + 1: 1}
     else:
         out_shape = (labels_out, jax.ShapeDtypeStruct((B,) + nt + (n_sides,), jnp.int32))
         aliases = {d_index: 0}
@@ -448,10 +525,29 @@ def relax_tiled(
             return D, Fa, Fb, R, r
 
         def cond(state):
-            return jnp.any(state[1] != 0) & (state[4] < N + 1)
+            return jnp.any(state[1] != 0) & (state[4] < cap)
 
         init = (D0, Fa0, jnp.zeros(Fshape, jnp.int32), jnp.zeros(B, jnp.int32), jnp.int32(0))
         D, _, _, rounds, _ = lax.while_loop(cond, body, init)
+    elif worklist:
+        inner_at = (slice(None),) + tuple(slice(1, 1 + m) for m in nt)
+        act0 = _spread_masks(
+            jnp.zeros(Fshape, jnp.int32).at[inner_at].set(seed * ((1 << n_sides) - 1)), nt
+        )
+
+        def body(state):
+            D, act, rounds = state
+            for _ in range(unroll):
+                count, work = _work_list(act)
+                D, Fw = call(count, work, *consts, D, jnp.zeros(Fshape, jnp.int32))
+                rounds = rounds + jnp.any(act != 0, axis=(1, 2, 3)).astype(jnp.int32)
+                act = _spread_masks(Fw, nt)
+            return D, act, rounds
+
+        def cond(state):
+            return jnp.any(state[1] != 0) & jnp.all(state[2] < cap)
+
+        D, _, rounds = lax.while_loop(cond, body, (D0, act0, jnp.zeros(B, jnp.int32)))
     else:
         act0 = _spread(jnp.broadcast_to(seed[..., None], seed.shape + (n_sides,)))
         no_any = jnp.zeros((1, 1, 1), jnp.int32)  # per-program activity: not read
@@ -467,7 +563,7 @@ def relax_tiled(
             return D, act, rounds
 
         def cond(state):
-            return jnp.any(state[1] != 0) & jnp.all(state[2] < N + 1)
+            return jnp.any(state[1] != 0) & jnp.all(state[2] < cap)
 
         D, _, rounds = lax.while_loop(cond, body, (D0, act0, jnp.zeros(B, jnp.int32)))
     wins = [(slice(None),) + w for w in _windows(offsets, (1, 1, 1), shape)]

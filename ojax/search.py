@@ -160,6 +160,8 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     tiled = engine is not None and engine[0] == "tiled"
     tiled_kw = tiled_options(engine) if tiled else {}
     batch_fused = tiled_kw.pop("batch_fused", False)  # batches run unfused unless asked
+    batch_worklist = tiled_kw.pop("batch_worklist", False)
+    batch_programs = tiled_kw.pop("batch_programs", 1024)
 
     def one(c, h, d0, gf, s):
         if tiled:
@@ -212,6 +214,8 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
             # packed flags, the same flags with fewer reductions, were measured only for
             # one search: 2.57 against 2.78 ms).
             kw = tiled_kw if batch_fused else {**tiled_kw, "fused": False, "unroll": 2}
+            if batch_worklist and not batch_fused:
+                kw.update(worklist=True, programs=batch_programs)
             out = relax_tiled(c, h, S, G, shape, offsets, valid, **kw)
             return out, (True, True, True)
         if c_b:  # different costs per member: nothing to share

@@ -154,6 +154,19 @@ TILED_VARIANTS = {
     "fused_u4_2x8x16_packed": ((2, 8, 16), 4, 4, 4, False, False, True, False, True),
     "fused_u4_4x8x32_packed": ((4, 8, 32), 4, 4, 4, False, False, True, False, True),
     "fused_u4_2x4x32_packed": ((2, 4, 32), 4, 4, 4, False, False, True, False, True),
+    # H100 run 4: packed flags 2.57 ms against 2.78 ms with max reductions (the default)
+    "fused_u8_2x8x32_packed": ((2, 8, 32), 4, 8, 4, False, False, True, False, True),
+    "fused_u16_2x8x32_packed": ((2, 8, 32), 4, 16, 4, False, False, True, False, True),
+    "fused_u4_2x8x32_packed_w8": ((2, 8, 32), 4, 4, 8, False, False, True, False, True),
+    "fused_u4_2x8x32_packed_l5": ((2, 8, 32), 5, 4, 4, False, False, True, False, True),
+    # batches on a list of active (tile, member) items, on P programs (the single search
+    # fused as above)
+    "default": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False),
+    "wl1024": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 1024),
+    "wl512": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 512),
+    "wl2048": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 2048),
+    "wl4096": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 4096),
+    "wl1024_4x8x32": ((4, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 1024),
 }
 
 
@@ -172,7 +185,8 @@ def tiled(argv) -> dict:
     from ojax.chunkstore import save_json_atomic
 
     t_end = time.time() + (float(argv[3]) if len(argv) > 3 else 400)
-    picks = [a for a in argv[4:] if not a.startswith("variants=") and a != "noreadback"]
+    flags = ("noreadback", "profile", "nobatch")
+    picks = [a for a in argv[4:] if not a.startswith("variants=") and a not in flags]
     picks = picks or ["base"]
     no_readback = "noreadback" in argv[4:]
     chosen = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("variants=")]
@@ -235,6 +249,24 @@ def tiled(argv) -> dict:
     api = "api" in picks
     picks = [p for p in dict.fromkeys(picks) if p != "api"]
     out["picks"] = picks
+    def profile(name, v):  # time against a cap on the rounds: the cost of each round
+        kw = _tiled.tiled_options(_engine(v))
+        relax = jax.jit(
+            lambda c, cap: _tiled.relax_tiled(
+                c, h0, s, g, (n,) * 3, st, jnp.asarray(True), max_rounds=cap, **kw
+            )[:2]
+        )
+        u = int(v[2])
+        total = int(relax(c, jnp.int32(N + 1))[1])
+        caps = sorted({*range(0, total + u, u), total + u})
+        out[name + "_profile"] = [
+            (cap, int(relax(c, jnp.int32(cap))[1]), T(lambda cap=cap: relax(c, jnp.int32(cap)))[0])
+            for cap in caps
+        ]  # (cap, rounds run, median ms)
+
+    if "profile" in argv[4:]:
+        for name in picks[:1]:
+            section(name + "_profile", lambda name=name: profile(name, TILED_VARIANTS[name]))
     for name in [] if no_readback else picks:
         section(name + "_readback", lambda name=name: readback(name, TILED_VARIANTS[name]))
     if api:  # the public call with its default engine
@@ -250,7 +282,7 @@ def tiled(argv) -> dict:
     del u
 
     def batches(name, v):  # a fused variant keeps its batches fused (batch_fused)
-        full = tuple(v) + (False,) * (9 - len(v)) + (bool(v[6]),)
+        full = tuple(v) + (False,) * (9 - len(v)) + (bool(v[6]),) if len(v) < 10 else v
         static = (st, L, 8, "kernel", _engine(full))
         one = jax.jit(lambda c, s, g: search._solve(c, s, g, h0, static))
         pairs = jax.jit(jax.vmap(lambda s, g: search._solve(c, s, g, h0, static)))
@@ -274,7 +306,8 @@ def tiled(argv) -> dict:
             out[name + "_costs_one_x8_ms"][0] / 8 * 64 / out[name + "_costs64_ms"][0], 2
         )
 
-    for name in picks + [p + "_grid" for p in picks if not TILED_VARIANTS[p][6]]:
+    batch_names = picks + [p + "_grid" for p in picks if not TILED_VARIANTS[p][6]]
+    for name in [] if "nobatch" in argv[4:] else batch_names:
         v = TILED_VARIANTS[name.removesuffix("_grid")]
         if name.endswith("_grid"):
             v = v[:5] + (True,) + v[6:]
