@@ -230,7 +230,7 @@ def tiled(argv) -> dict:
         section(name, lambda name=name, v=v: single(name, v))
 
     def readback(name, v):  # where the public call's time goes
-        kw = _tiled.tiled_options(_engine(v))
+        kw = {k: x for k, x in _tiled.tiled_options(_engine(v)).items() if "batch" not in k}
         relax = jax.jit(
             lambda c: _tiled.relax_tiled(c, h0, s, g, (n,) * 3, st, jnp.asarray(True), **kw)
         )
@@ -249,8 +249,9 @@ def tiled(argv) -> dict:
     api = "api" in picks
     picks = [p for p in dict.fromkeys(picks) if p != "api"]
     out["picks"] = picks
+
     def profile(name, v):  # time against a cap on the rounds: the cost of each round
-        kw = _tiled.tiled_options(_engine(v))
+        kw = {k: x for k, x in _tiled.tiled_options(_engine(v)).items() if "batch" not in k}
         relax = jax.jit(
             lambda c, cap: _tiled.relax_tiled(
                 c, h0, s, g, (n,) * 3, st, jnp.asarray(True), max_rounds=cap, **kw
