@@ -61,14 +61,14 @@ _SIDES = list(itertools.product((-1, 0, 1), repeat=3))  # displacement of each s
 
 _OPTIONS = (
     "tile", "local", "unroll", "num_warps", "reload", "grid_members", "fused", "cg", "packed",
-    "batch_fused", "batch_worklist", "batch_programs", "push",
+    "batch_fused", "batch_worklist", "batch_programs",
 )  # fmt: skip
 
 
 def tiled_options(engine) -> dict:
     """Keyword arguments of :func:`relax_tiled` from an engine tuple ``("tiled", tile,
     local, unroll, num_warps[, reload, grid_members, fused, cg, packed, batch_fused,
-    batch_worklist, batch_programs, push])``. The ``batch_*`` entries are not arguments of
+    batch_worklist, batch_programs])``. The ``batch_*`` entries are not arguments of
     :func:`relax_tiled` (pop them): batches run in fused rounds (``batch_fused``), or
     unfused with a list of active items on ``batch_programs`` programs
     (``batch_worklist``), or else unfused (see :func:`ojax.search._fixed_point`)."""
@@ -187,7 +187,7 @@ def _reduce_sides_packed(ch: Array, ts) -> list:
 def _round_kernel(
     offsets, ts, shape, local, has_h, barrier, B, h_per_member=False, *, reload=False,
     grid_members=False, fused=False, own_costs=False, cg=False, packed=False, nt=None,
-    worklist=False, push=False,
+    worklist=False,
 ):  # fmt: skip
     """The kernel of one round (see the module docstring), for static moves and tiles, and
     B members (start/goal pairs) that share the costs.
@@ -205,9 +205,7 @@ def _round_kernel(
     number of programs, program p running items p, p + P, ... of a list of the active
     (tile, member) items (tile-major, so the members of a tile are adjacent); the flags
     are bit masks as in fused rounds, written only by the items that ran (the buffer
-    comes in zeroed). ``push`` (fused rounds): a tile that changed sets to 1 (atomic max) the
-    activity word of each tile that a flagged side faces (atomics, next round's buffer),
-    so a program reads one word (and zeroes it for the round after) instead of 27.
+    comes in zeroed).
     """
     from jax.experimental.pallas import triton as plt  # masked store, block barrier, atomics
 
@@ -224,10 +222,7 @@ def _round_kernel(
 
     def kernel(*refs):
         refs = list(refs)
-        if fused and push:  # the activity words are aliased (zeroed by their readers)
-            r_ref = refs.pop(0)
-            any_ref = act_ref = None
-        elif fused:
+        if fused:
             r_ref, Fa = refs.pop(0), refs.pop(0)
             any_ref = act_ref = None
         elif worklist:
@@ -236,12 +231,9 @@ def _round_kernel(
             any_ref, act_ref = refs.pop(0), refs.pop(0)
         goal_ref, cost_ref = refs.pop(0), refs.pop(0)
         h_ref = refs.pop(0) if has_h else None
-        n_in = 4 if push else 3 if fused else 2 if worklist else 1  # aliased inputs first
-        if push:  # outputs (D, this round's activity words, the next round's, counters)
-            D, Fa, F, R = refs[n_in : n_in + 4]
-        else:
-            D, F = refs[n_in], refs[n_in + 1]
-            R = refs[n_in + 2] if fused else None
+        n_in = 3 if fused else 2 if worklist else 1  # aliased inputs, then the outputs
+        D, F = refs[n_in], refs[n_in + 1]
+        R = refs[n_in + 2] if fused else None
 
         def tile(i, j, l):  # the tile's (lexicon of) helpers, for traced tile indices
             x0, y0, z0 = i * TX, j * TY, l * TZ  # tile origin (grid coordinates)
@@ -263,33 +255,12 @@ def _round_kernel(
             def active(b):
                 if not fused:
                     return act_ref[b, i, j, l]
-                if push:  # read the word, zero it for the round after next
-                    a = Fa[b, i + 1, j + 1, l + 1]
-
-                    @pl.when(a != 0)
-                    def _():
-                        Fa[b, i + 1, j + 1, l + 1] = jnp.int32(0)
-
-                    return a
                 a = jnp.int32(0)
                 for s, (dx, dy, dz) in enumerate(_SIDES):  # OR_s bit s of Fa[t - delta_s]
                     a = jnp.maximum(a, (Fa[b, i + 1 - dx, j + 1 - dy, l + 1 - dz] >> s) & 1)
                 return a
 
             def put_flags(b, vals):
-                if push:  # activate the tiles that the flagged sides face (inside the grid)
-                    for v, (dx, dy, dz) in zip(vals, _SIDES, strict=True):
-                        at = (i + dx, j + dy, l + dz)
-                        ok = v != 0
-                        for a, n in zip(at, nt, strict=True):
-                            ok = ok & (a >= 0) & (a < n)
-                        idx = (b, at[0] + 1, at[1] + 1, at[2] + 1)
-
-                        @pl.when(ok)  # (not a mask: the interpreter has no masked atomics)
-                        def _(idx=idx):
-                            plt.atomic_max(F, idx, jnp.int32(1))  # (= OR on 0/1 words)
-
-                    return
                 if masks:  # one int32 per tile: bit s = flag of side s
                     F[b, i + 1, j + 1, l + 1] = sum(v << s for s, v in enumerate(vals))
                     return
@@ -297,8 +268,7 @@ def _round_kernel(
                     F[b, i, j, l, s] = v
 
             def zero_flags(b):
-                if not push:  # (pushing nothing: the next round's words start at zero)
-                    put_flags(b, [jnp.int32(0)] * len(_SIDES))
+                put_flags(b, [jnp.int32(0)] * len(_SIDES))
 
             xs = x0 + lax.broadcasted_iota(jnp.int32, ts, 0)
             ys = y0 + lax.broadcasted_iota(jnp.int32, ts, 1)
@@ -430,7 +400,6 @@ def relax_tiled(
     packed: bool = False,
     worklist: bool = False,
     programs: int = 1024,
-    push: bool = False,
     max_rounds: Array | None = None,
 ):
     """Tiled label correcting for one problem, or B problems sharing the costs or with
@@ -464,8 +433,6 @@ def relax_tiled(
             ``programs`` programs (:func:`_round_kernel`), built by XLA between rounds
             (for batches: no program per idle tile and member, no member loop in series).
         programs: static; programs of a ``worklist`` round.
-        push: static, fused rounds only; a changed tile sets the activity words of the
-            tiles its flagged sides face (atomics), a program reads its own word only.
         max_rounds: () int, traced; stop after this many rounds (rounded up to a multiple
             of ``unroll``) even if tiles are still active (diagnostics: the labels are then
             upper bounds, not optima). Default: the node count + 1 (never reached).
@@ -488,8 +455,6 @@ def relax_tiled(
         raise ValueError(f"h has {h.shape[0]} members, start/goal {B}")
     if worklist and fused:
         raise ValueError("worklist rounds are unfused: pass fused=False")
-    if push and not fused:
-        raise ValueError("push needs fused rounds: pass fused=True")
     grid_members = (grid_members or fused or own_costs) and B > 1 and not worklist
     valid_start = jnp.broadcast_to(jnp.asarray(valid_start), (B,))
     ts, nt, Dshape = tile_geometry(shape, tile)
@@ -512,7 +477,7 @@ def relax_tiled(
     kernel = _round_kernel(
         offsets, ts, shape, int(local), has_h, not interpret, B, hpm,
         reload=reload, grid_members=grid_members, fused=fused, own_costs=own_costs, cg=cg,
-        packed=packed, nt=nt, worklist=worklist, push=push,
+        packed=packed, nt=nt, worklist=worklist,
     )  # fmt: skip
     extra = {}
     if not interpret:
@@ -523,14 +488,10 @@ def relax_tiled(
     grid = (min(int(programs), W),) if worklist else (nt[0] * B,) + nt[1:] if grid_members else nt
     consts = (goal + 1, cost_p) + ((h_p,) if has_h else ())
     n_sides = len(_SIDES)
-    d_index = (1 if push else 2) + len(consts)  # the labels (aliased), after the inputs
+    d_index = 2 + len(consts)  # the labels (aliased), after the flags in and the consts
     labels_out = jax.ShapeDtypeStruct((B,) + Dshape, dtype)
     Fshape = (B,) + tuple(m + 2 for m in nt)  # flag bit masks with a border of zeros
-    if push:  # both activity buffers and the round counters, aliased
-        words = jax.ShapeDtypeStruct(Fshape, jnp.int32)
-        out_shape = (labels_out, words, words, jax.ShapeDtypeStruct((B,), jnp.int32))
-        aliases = {d_index + m: m for m in range(4)}
-    elif fused:  # flag words and round counters, aliased too
+    if fused:  # flag words and round counters, aliased too
         out_shape = (
             labels_out,
             jax.ShapeDtypeStruct(Fshape, jnp.int32),
@@ -555,16 +516,11 @@ def relax_tiled(
     if fused:
         inner_at = (slice(None),) + tuple(slice(1, 1 + m) for m in nt)
         Fa0 = jnp.zeros(Fshape, jnp.int32).at[inner_at].set(seed * ((1 << n_sides) - 1))
-        if push:  # activity words (1 = runs) instead of flag masks
-            Fa0 = jnp.zeros(Fshape, jnp.int32).at[inner_at].set(_spread_masks(Fa0, nt))
 
         def body(state):
             D, Fa, Fb, R, r = state
             for _ in range(unroll):
-                if push:  # the kernel zeroes the words it read
-                    D, Fa, Fb, R = call(r[None], *consts, D, Fa, Fb, R)
-                else:
-                    D, Fb, R = call(r[None], Fa, *consts, D, Fb, R)
+                D, Fb, R = call(r[None], Fa, *consts, D, Fb, R)
                 Fa, Fb, r = Fb, Fa, r + 1
             return D, Fa, Fb, R, r
 

@@ -213,11 +213,7 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
             # with 2 rounds per host sync, as here, and the max-reduction side flags; the
             # packed flags, the same flags with fewer reductions, were measured only for
             # one search: 2.57 against 2.78 ms).
-            kw = (
-                tiled_kw
-                if batch_fused
-                else {**tiled_kw, "fused": False, "unroll": 2, "push": False}
-            )
+            kw = tiled_kw if batch_fused else {**tiled_kw, "fused": False, "unroll": 2}
             if batch_worklist and not batch_fused:
                 kw.update(worklist=True, programs=batch_programs)
             out = relax_tiled(c, h, S, G, shape, offsets, valid, **kw)

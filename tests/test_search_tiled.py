@@ -198,10 +198,6 @@ def test_kernel_lowers_to_triton_for_cuda(dtype):
     own = functools.partial(_tiled.relax_tiled, packed=True, interpret=False)
     args = (jnp.ones((3, 26) + (n,) * 3, dtype), h0, S3, S3 + 5, *grid, jnp.ones(3, bool))
     assert "ojax_relax_tiles" in cuda_text(own, *args, static=(4, 5))
-    # fused rounds that push activity to the neighbours (atomics)
-    push = functools.partial(fused, push=True)
-    args1 = (c, h0, z, z + 5, *grid, jnp.asarray(True))
-    assert "ojax_relax_tiles" in cuda_text(push, *args1, static=(4, 5))
     # the list of active (tile, member) items, strided over 2 programs
     work = functools.partial(own, worklist=True, programs=2)
     assert "ojax_relax_tiles" in cuda_text(work, *args, static=(4, 5))
@@ -260,19 +256,17 @@ def variant_reference():
         {"fused": True},
         {"fused": True, "reload": True, "unroll": 3, "packed": True},
         {"worklist": True},
-        {"fused": True, "push": True, "unroll": 3},
         {"worklist": True, "programs": 3, "packed": True, "unroll": 1},
     ],
 )
 def test_tiled_variants_match_scipy(kw, variant_reference):
     """Each kernel variant (costs re-read per sweep, packed side flags, activity read by
-    the kernel itself or pushed to the neighbours' words, one program per tile and
-    member, a list of the active tile and member items) for one problem, 3 pairs sharing
-    the costs (one with an invalid start) and 2 members with costs of their own, with a
-    heuristic per member: the optimum (scipy) at every goal; in the sequential
-    interpreter, where each member's tiles run in the same order, the default kernel's
-    labels everywhere and its round counts (3 programs striding over the list run a
-    member's tiles in another order)."""
+    the kernel itself, one program per tile and member, a list of the active tile and
+    member items) for one problem, 3 pairs sharing the costs (one with an invalid start)
+    and 2 members with costs of their own, with a heuristic per member: the optimum
+    (scipy) at every goal; in the sequential interpreter, where each member's tiles run in
+    the same order, the default kernel's labels everywhere and its round counts (3
+    programs striding over the list run a member's tiles in another order)."""
     offsets, cases, refs = variant_reference
     for (c, S, G, ok, opt), (d0, rounds0) in zip(cases, refs, strict=True):
         d, rounds, _ = _relax_variant(offsets, c, S, G, ok, **kw)

@@ -166,8 +166,6 @@ TILED_VARIANTS = {
     "wl512": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 512),
     "wl2048": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 2048),
     "wl4096": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 4096),
-    "push": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, False, 1024, True),
-    "push_u8": ((2, 8, 32), 4, 8, 4, False, False, True, False, True, False, False, 1024, True),
     "wl1024_4x8x32": ((4, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 1024),
 }
 
