@@ -61,14 +61,14 @@ _SIDES = list(itertools.product((-1, 0, 1), repeat=3))  # displacement of each s
 
 _OPTIONS = (
     "tile", "local", "unroll", "num_warps", "reload", "grid_members", "fused", "cg", "packed",
-    "batch_fused", "batch_worklist", "batch_programs",
+    "batch_fused", "batch_worklist", "batch_programs", "masked",
 )  # fmt: skip
 
 
 def tiled_options(engine) -> dict:
     """Keyword arguments of :func:`relax_tiled` from an engine tuple ``("tiled", tile,
     local, unroll, num_warps[, reload, grid_members, fused, cg, packed, batch_fused,
-    batch_worklist, batch_programs])``. The ``batch_*`` entries are not arguments of
+    batch_worklist, batch_programs, masked])``. The ``batch_*`` entries are not arguments of
     :func:`relax_tiled` (pop them): batches run in fused rounds (``batch_fused``), or
     unfused with a list of active items on ``batch_programs`` programs
     (``batch_worklist``), or else unfused (see :func:`ojax.search._fixed_point`)."""
@@ -187,7 +187,7 @@ def _reduce_sides_packed(ch: Array, ts) -> list:
 def _round_kernel(
     offsets, ts, shape, local, has_h, barrier, B, h_per_member=False, *, reload=False,
     grid_members=False, fused=False, own_costs=False, cg=False, packed=False, nt=None,
-    worklist=False,
+    worklist=False, masked=False,
 ):  # fmt: skip
     """The kernel of one round (see the module docstring), for static moves and tiles, and
     B members (start/goal pairs) that share the costs.
@@ -205,7 +205,9 @@ def _round_kernel(
     number of programs, program p running items p, p + P, ... of a list of the active
     (tile, member) items (tile-major, so the members of a tile are adjacent); the flags
     are bit masks as in fused rounds, written only by the items that ran (the buffer
-    comes in zeroed).
+    comes in zeroed). ``masked``: the costs come unpadded, (B or 1, K, X, Y, Z), and a
+    tile gathers its cost windows at clamped indices, +inf where the source cell v - o_k
+    lies outside the grid (no padded copy of the costs per search).
     """
     from jax.experimental.pallas import triton as plt  # masked store, block barrier, atomics
 
@@ -247,7 +249,15 @@ def _round_kernel(
                 return ref[at]
 
             def cost_win(b, k, o):  # incoming cost of v by move k: outgoing cost at v - o_k
-                return win(cost_ref, (b if own_costs else 0, k), -o[0], -o[1], -o[2])
+                bb = b if own_costs else 0
+                if not masked:
+                    return win(cost_ref, (bb, k), -o[0], -o[1], -o[2])
+                src = [u - d for u, d in zip(grid_at, o, strict=True)]  # source cells
+                ok = (src[0] >= 0) & (src[0] < X) & (src[1] >= 0) & (src[1] < Y)
+                ok = ok & (src[2] >= 0) & (src[2] < Z)
+                at = [jnp.clip(u, 0, n - 1) for u, n in zip(src, shape, strict=True)]
+                val = cost_ref[bb, k, at[0], at[1], at[2]]
+                return jnp.where(ok, val, jnp.asarray(jnp.inf, val.dtype))
 
             def load_cin(b):
                 return [cost_win(b, k, o) for k, o in enumerate(offsets)]
@@ -273,6 +283,7 @@ def _round_kernel(
             xs = x0 + lax.broadcasted_iota(jnp.int32, ts, 0)
             ys = y0 + lax.broadcasted_iota(jnp.int32, ts, 1)
             zs = z0 + lax.broadcasted_iota(jnp.int32, ts, 2)
+            grid_at = (xs, ys, zs)
             inside = (xs < X) & (ys < Y) & (zs < Z)
 
             def run(b, cin):  # the sweeps of member b in this tile, its flags
@@ -400,6 +411,7 @@ def relax_tiled(
     packed: bool = False,
     worklist: bool = False,
     programs: int = 1024,
+    masked: bool = False,
     max_rounds: Array | None = None,
 ):
     """Tiled label correcting for one problem, or B problems sharing the costs or with
@@ -433,6 +445,9 @@ def relax_tiled(
             ``programs`` programs (:func:`_round_kernel`), built by XLA between rounds
             (for batches: no program per idle tile and member, no member loop in series).
         programs: static; programs of a ``worklist`` round.
+        masked: static; the kernel gathers the cost windows from the unpadded costs at
+            clamped indices (+inf outside the grid) instead of a padded copy made per
+            search (the predecessors then read the costs through a fused pad).
         max_rounds: () int, traced; stop after this many rounds (rounded up to a multiple
             of ``unroll``) even if tiles are still active (diagnostics: the labels are then
             upper bounds, not optima). Default: the node count + 1 (never reached).
@@ -477,7 +492,7 @@ def relax_tiled(
     kernel = _round_kernel(
         offsets, ts, shape, int(local), has_h, not interpret, B, hpm,
         reload=reload, grid_members=grid_members, fused=fused, own_costs=own_costs, cg=cg,
-        packed=packed, nt=nt, worklist=worklist,
+        packed=packed, nt=nt, worklist=worklist, masked=masked,
     )  # fmt: skip
     extra = {}
     if not interpret:
@@ -486,7 +501,8 @@ def relax_tiled(
         extra["compiler_params"] = plt.CompilerParams(num_warps=int(num_warps), num_stages=1)
     W = B * math.prod(nt)  # (tile, member) items
     grid = (min(int(programs), W),) if worklist else (nt[0] * B,) + nt[1:] if grid_members else nt
-    consts = (goal + 1, cost_p) + ((h_p,) if has_h else ())
+    cost_k = (cost if own_costs else cost[None]) if masked else cost_p  # read by the kernel
+    consts = (goal + 1, cost_k) + ((h_p,) if has_h else ())
     n_sides = len(_SIDES)
     d_index = 2 + len(consts)  # the labels (aliased), after the flags in and the consts
     labels_out = jax.ShapeDtypeStruct((B,) + Dshape, dtype)

@@ -160,7 +160,7 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     tiled = engine is not None and engine[0] == "tiled"
     tiled_kw = tiled_options(engine) if tiled else {}
     batch_fused = tiled_kw.pop("batch_fused", False)  # batches run unfused unless asked
-    batch_worklist = tiled_kw.pop("batch_worklist", False)
+    batch_worklist = tiled_kw.pop("batch_worklist", None)  # None: for cost arrays only
     batch_programs = tiled_kw.pop("batch_programs", 1024)
 
     def one(c, h, d0, gf, s):
@@ -214,7 +214,8 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
             # packed flags, the same flags with fewer reductions, were measured only for
             # one search: 2.57 against 2.78 ms).
             kw = tiled_kw if batch_fused else {**tiled_kw, "fused": False, "unroll": 2}
-            if batch_worklist and not batch_fused:
+            worklist = c_b if batch_worklist is None else batch_worklist
+            if worklist and not batch_fused:
                 kw.update(worklist=True, programs=batch_programs)
             out = relax_tiled(c, h, S, G, shape, offsets, valid, **kw)
             return out, (True, True, True)
@@ -510,7 +511,24 @@ def shortest_path(
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     eng = {
         "blocks": ("blocks", int(block), int(chunk), 1, 1),
-        "tiled": ("tiled", tile, int(local), 4, 4, False, False, True, False, True),
+        # fused rounds, packed flags, batches unfused (cost arrays on a work list), costs
+        # gathered unpadded (the options of ojax._tiled.tiled_options)
+        "tiled": (
+            "tiled",
+            tile,
+            int(local),
+            4,
+            4,
+            False,
+            False,
+            True,
+            False,
+            True,
+            False,
+            None,
+            1024,
+            True,
+        ),  # fmt: skip
         "dense": ("dense",),
     }[engine]
     N = math.prod(shape)

@@ -198,6 +198,13 @@ def test_kernel_lowers_to_triton_for_cuda(dtype):
     own = functools.partial(_tiled.relax_tiled, packed=True, interpret=False)
     args = (jnp.ones((3, 26) + (n,) * 3, dtype), h0, S3, S3 + 5, *grid, jnp.ones(3, bool))
     assert "ojax_relax_tiles" in cuda_text(own, *args, static=(4, 5))
+    # costs gathered unpadded at clamped indices, one search (fused) and cost arrays
+    masked = functools.partial(fused, masked=True)
+    args1 = (c, h0, z, z + 5, *grid, jnp.asarray(True))
+    assert "ojax_relax_tiles" in cuda_text(masked, *args1, static=(4, 5))
+    assert "ojax_relax_tiles" in cuda_text(
+        functools.partial(own, masked=True), *args, static=(4, 5)
+    )
     # the list of active (tile, member) items, strided over 2 programs
     work = functools.partial(own, worklist=True, programs=2)
     assert "ojax_relax_tiles" in cuda_text(work, *args, static=(4, 5))
@@ -256,6 +263,7 @@ def variant_reference():
         {"fused": True},
         {"fused": True, "reload": True, "unroll": 3, "packed": True},
         {"worklist": True},
+        {"masked": True, "fused": True, "packed": True},
         {"worklist": True, "programs": 3, "packed": True, "unroll": 1},
     ],
 )

@@ -166,6 +166,10 @@ TILED_VARIANTS = {
     "wl512": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 512),
     "wl2048": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 2048),
     "wl4096": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 4096),
+    "nowl": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, False),
+    "masked": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, None, 1024, True),
+    "masked_wl": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 1024, True),
+    "masked_u8_wl": ((2, 8, 32), 4, 8, 4, False, False, True, False, True, False, True, 1024, True),
     "wl1024_4x8x32": ((4, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 1024),
 }
 
