@@ -73,6 +73,11 @@ from ojax.design import Array
 
 __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
 
+# tiled engine defaults after (tile, local): unroll 4, 4 warps, no reload, no grid_members,
+# fused, no cg, packed, batch_fused off, batch_worklist None (cost arrays only), 1024
+# programs, masked off
+_TILED_DEFAULTS = (4, 4, False, False, True, False, True, False, None, 1024, False)
+
 
 class ShortestPath(NamedTuple):
     """Result of :func:`shortest_path` (a pytree; batched under ``vmap``).
@@ -511,24 +516,9 @@ def shortest_path(
         raise ValueError(f"chunk must be >= 1, got {chunk}")
     eng = {
         "blocks": ("blocks", int(block), int(chunk), 1, 1),
-        # fused rounds, packed flags, batches unfused (cost arrays on a work list), costs
-        # gathered unpadded (the options of ojax._tiled.tiled_options)
-        "tiled": (
-            "tiled",
-            tile,
-            int(local),
-            4,
-            4,
-            False,
-            False,
-            True,
-            False,
-            True,
-            False,
-            None,
-            1024,
-            True,
-        ),  # fmt: skip
+        # fused rounds, packed flags, batches unfused (cost arrays on a work list of active
+        # items), padded costs: the options of ojax._tiled.tiled_options after the tile
+        "tiled": ("tiled", tile, int(local)) + _TILED_DEFAULTS,
         "dense": ("dense",),
     }[engine]
     N = math.prod(shape)
