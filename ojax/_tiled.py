@@ -33,7 +33,9 @@ each program derives its activity from the previous round's flags (one int32 bit
 tile, ping-pong buffers), so a round is one launch and the activity is the same function of
 the flags; *packed* side flags (:func:`_reduce_sides_packed`, a few sum reductions instead
 of 39 max reductions, the same flags); one program per tile and member, or a member loop in
-a tile's program (pairs sharing the costs); members with costs of their own.
+a tile's program (pairs sharing the costs); members with costs of their own; a *work
+list* of the active (tile, member) items on a fixed number of programs (batches); cost
+windows gathered from the unpadded costs (*masked*).
 
 Only for unit moves (``|o| <= 1`` per axis) in 3-D, float32 or float64; other problems
 use :mod:`ojax._blocks` or :mod:`ojax._dense`. On the CPU the kernel runs in Pallas's

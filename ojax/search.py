@@ -214,10 +214,10 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
             # Batches run unfused (XLA spreads the flags between rounds): on an H100, 64
             # pairs took 33.5 ms with a member loop in each tile's program against 51.5 ms
             # fused (one program per tile and member; its idle programs still read 27 flag
-            # words each), and 64 cost arrays 49.9 against 56.9 ms (BENCHMARKS.md; measured
-            # with 2 rounds per host sync, as here, and the max-reduction side flags; the
-            # packed flags, the same flags with fewer reductions, were measured only for
-            # one search: 2.57 against 2.78 ms).
+            # words each), and 64 cost arrays 49.9 against 56.9 ms (BENCHMARKS.md, 2 rounds
+            # per host sync, as here). Cost arrays go on a work list of the active (tile,
+            # member) items: 42.8 against 47.2 ms with one program per tile and member on
+            # another H100; pairs keep the member loop there (30.9 against 33.1 ms).
             kw = tiled_kw if batch_fused else {**tiled_kw, "fused": False, "unroll": 2}
             worklist = c_b if batch_worklist is None else batch_worklist
             if worklist and not batch_fused:

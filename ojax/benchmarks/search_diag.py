@@ -184,7 +184,10 @@ def tiled(argv) -> dict:
     (labels only, path read-back of 400 and 10^6 rows, input checks); 64 pairs and 64 cost
     arrays per kernel layout against 8 one-at-a-time searches of the same layout.
     ``argv = [n, OUT.json, "tiled", seconds, variant names...]``: stops starting sections
-    after ``seconds``; the batches and read-back use the named variants (default base)."""
+    after ``seconds``; the batches and read-back use the named variants (default base).
+    Flags among the names: ``noreadback``, ``nobatch`` (skip those sections), ``profile``
+    (the first named variant's relaxation timed against a cap on its rounds: the cost of
+    each group of rounds), ``variants=a,b`` (the single-search variants to time)."""
     from ojax import _tiled
     from ojax.chunkstore import save_json_atomic
 
