@@ -349,6 +349,17 @@ def api_parts(argv) -> dict:
             print(m, rows, {k: v for k, v in out.items() if k.startswith(f"n{m}")}, flush=True)
             save_json_atomic(argv[1], out)
 
+        def checks():  # the public call's value checks and their one read-back
+            flags = jnp.stack(
+                [search._any_negative_or_nan(c), search._outside(s, (m,) * 3),
+                 search._outside(g, (m,) * 3)]
+            )  # fmt: skip
+            return np.asarray(flags)
+
+        out[f"n{m}_checks_ms"] = T(checks)
+        out[f"n{m}_zeros_ms"] = T(lambda: jnp.zeros((), jnp.float32))
+        save_json_atomic(argv[1], out)
+
     for m in (n, 8):
         grid(m)
     return out
