@@ -79,6 +79,25 @@ __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
 _TILED_DEFAULTS = (4, 4, False, False, True, False, True, False, None, 1024, False)
 
 
+@functools.lru_cache(maxsize=256)
+def _moves(raw: bytes, dtype: str, shape: tuple):
+    """Static plan of the moves (cached: the offsets of a call are its static part, and
+    recomputing this in Python cost about 0.1 ms per call): whether the tiled engine applies,
+    which moves are kept (non-zero), and the moves the engines run, as a tuple of tuples (a
+    second axis of one cell for 1-D grids; one move for none, with inf costs)."""
+    offs = np.frombuffer(raw, dtype).reshape(shape).astype(np.int64)
+    ndim = shape[1]
+    unit3 = supports_tiled((1,) * ndim, offs)
+    keep = tuple(bool(k) for k in np.any(offs != 0, axis=1))
+    if ndim == 1:
+        offs = np.concatenate([offs, np.zeros((len(offs), 1), np.int64)], 1)
+    offs = offs[np.asarray(keep, bool)] if len(offs) else offs
+    if offs.shape[0] == 0:
+        offs = np.zeros((1, offs.shape[1]), np.int64)
+        offs[0, 0] = 1
+    return unit3, keep, tuple(tuple(int(v) for v in o) for o in offs)
+
+
 class ShortestPath(NamedTuple):
     """Result of :func:`shortest_path` (a pytree; batched under ``vmap``).
 
@@ -489,7 +508,7 @@ def shortest_path(
         raise ValueError(f"extract must be 'auto', 'loop', 'doubling' or 'kernel', got {extract!r}")
     if int(inner) < 1:
         raise ValueError(f"inner must be >= 1, got {inner}")
-    unit3 = supports_tiled(shape, offs_np)
+    unit3, keep, offs_t = _moves(offs_np.tobytes(), offs_np.dtype.str, offs_np.shape)
     if engine == "auto":  # measured: MODEL.md "The engine", BENCHMARKS.md "Gait planning"
         backend = jax.default_backend()
         engine = (
@@ -528,13 +547,11 @@ def shortest_path(
     if extract == "auto":  # H100, 100^3: doubling 0.25 ms faster than the walk (400 rows)
         extract = "loop" if jax.default_backend() == "cpu" else "doubling"
     # internally ndim >= 2 (a trailing unit axis for 1-D grids), and no zero moves
-    keep = np.any(offs_np != 0, axis=1)
-    cost_in, offs_in = edge_cost, offs_np
-    if ndim == 1:
+    cost_in = edge_cost
+    if ndim == 1:  # a second axis of one cell (the engines are written for ndim >= 2)
         cost_in = edge_cost[..., None]
-        offs_in = np.concatenate([offs_np, np.zeros((len(offs_np), 1), offs_np.dtype)], 1)
-    if not np.all(keep):
-        cost_in, offs_in = cost_in[np.flatnonzero(keep)], offs_in[keep]
+    if not all(keep):  # zero moves are dropped
+        cost_in = cost_in[np.flatnonzero(keep)]
     if heuristic is None:
         h = jnp.zeros((), cost_in.dtype)
     elif callable(heuristic):
@@ -549,11 +566,8 @@ def shortest_path(
         h = h[..., None] if h.ndim else h
     start = jnp.concatenate([jnp.asarray(start), jnp.zeros(1, jnp.int32)]) if ndim == 1 else start
     goal = jnp.concatenate([jnp.asarray(goal), jnp.zeros(1, jnp.int32)]) if ndim == 1 else goal
-    if offs_in.shape[0] == 0:  # no moves at all: only start == goal is reachable
+    if not any(keep):  # no moves at all: only start == goal is reachable (one inf move)
         cost_in = jnp.full((1,) + cost_in.shape[1:], jnp.inf, cost_in.dtype)
-        offs_in = np.zeros((1, offs_in.shape[1]), np.int64)
-        offs_in[0, 0] = 1
-    offs_t = tuple(tuple(int(v) for v in o) for o in offs_in)
     static = (offs_t, max_len, int(inner), extract, eng)
     # the flags are stacked before the search is dispatched, so reading them waits for
     # the checks only, not for the search
