@@ -37,6 +37,8 @@ a tile's program (pairs sharing the costs); members with costs of their own; a *
 list* of the active (tile, member) items on a fixed number of programs (batches); cost
 windows gathered from the unpadded costs (*masked*).
 
+The side flags and the activity they give live in :mod:`ojax._tiled_flags`.
+
 Only for unit moves (``|o| <= 1`` per axis) in 3-D, float32 or float64; other problems
 use :mod:`ojax._blocks` or :mod:`ojax._dense`. On the CPU the kernel runs in Pallas's
 interpreter (tests only: slow).
@@ -44,21 +46,25 @@ interpreter (tests only: slow).
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jax import lax
 from jax.experimental import pallas as pl
 
-from ojax._dense import _first_argmin, _shift, _windows
+from ojax._dense import _first_argmin, _windows
+from ojax._tiled_flags import (
+    _SIDES,
+    _reduce_sides,
+    _reduce_sides_packed,
+    _spread,
+    _spread_masks,
+    _work_list,
+)
 from ojax.design import Array
 
 __all__ = ["relax_tiled", "supports_tiled", "tile_geometry", "tiled_options"]
-
-_SIDES = list(itertools.product((-1, 0, 1), repeat=3))  # displacement of each side flag
 
 
 _OPTIONS = (
@@ -103,87 +109,6 @@ def _pad(x: Array, shape, ts, nt, fill) -> Array:
     lead = x.ndim - 3
     widths = [(0, 0)] * lead + [(1, m * t - n + 1) for n, t, m in zip(shape, ts, nt, strict=True)]
     return jnp.pad(x, widths, constant_values=fill)
-
-
-def _reduce_sides(ch: Array, ts) -> list:
-    """27 int32 scalars: max of ``ch`` (TX, TY, TZ) over the layer facing each side of
-    :data:`_SIDES` (the whole tile along axes where the displacement is 0)."""
-
-    def three(x, a):  # (lo layer, all, hi layer) reductions over the leading axis
-        i = lax.broadcasted_iota(jnp.int32, x.shape, 0)
-        zero = jnp.zeros_like(x)
-        return (
-            jnp.max(jnp.where(i == 0, x, zero), axis=0),
-            jnp.max(x, axis=0),
-            jnp.max(jnp.where(i == ts[a] - 1, x, zero), axis=0),
-        )
-
-    out = []
-    for rx in three(ch, 0):
-        for ry in three(rx, 1):
-            out.extend(three(ry, 2))
-    return out  # C order over (dx, dy, dz) in (-1, 0, 1)^3, as _SIDES
-
-
-def _axis_classes(t: int):
-    """Cell classes along a tile axis of t cells: (sizes, index of the class holding the
-    first cell, index of the class holding the last): one class for t = 1, (first, last)
-    for t = 2, (first, middle, last) otherwise."""
-    if t == 1:
-        return (1,), 0, 0
-    if t == 2:
-        return (1, 1), 0, 1
-    return (1, t - 2, 1), 0, 2
-
-
-def _class_fields(ts):
-    """Static layout of :func:`_reduce_sides_packed`: for each of the tile's cell classes
-    (products of the axis classes, C order), its (int32 word, bit offset, bit width); the
-    width holds the class's cell count, so a sum of one-hot counts never carries."""
-    sizes = [_axis_classes(t)[0] for t in ts]
-    fields, word, used = [], 0, 0
-    for cls in itertools.product(*[range(len(s)) for s in sizes]):
-        width = math.prod(s[c] for s, c in zip(sizes, cls, strict=True)).bit_length()
-        if used + width > 31:  # keep the sign bit clear
-            word, used = word + 1, 0
-        fields.append((word, used, width))
-        used += width
-    return fields, word + 1
-
-
-def _reduce_sides_packed(ch: Array, ts) -> list:
-    """:func:`_reduce_sides` with a few sum reductions instead of 39 max reductions: each
-    changed cell adds 1 to its class's bit field of an int32 word (one word holds many
-    classes), a side flag is then whether any class inside the layer facing it counted
-    a cell (scalar bit operations)."""
-    fields, words = _class_fields(ts)
-    axes = [_axis_classes(t) for t in ts]
-    cls = jnp.zeros(ts, jnp.int32)
-    for a, (t, (sizes, _, _)) in enumerate(zip(ts, axes, strict=True)):
-        u = lax.broadcasted_iota(jnp.int32, ts, a)
-        ca = u if t <= 2 else jnp.where(u == 0, 0, jnp.where(u == t - 1, 2, 1))
-        cls = cls * len(sizes) + ca
-    word_of = jnp.zeros(ts, jnp.int32)
-    shift = jnp.zeros(ts, jnp.int32)
-    for c, (w, off, _) in enumerate(fields):  # static table lookup by a select chain
-        word_of = jnp.where(cls == c, w, word_of) if words > 1 else word_of
-        shift = jnp.where(cls == c, off, shift)
-    one = jnp.left_shift(jnp.ones(ts, jnp.int32), shift)
-    changed = ch != 0
-    sums = [jnp.sum(jnp.where(changed & (word_of == w), one, 0)) for w in range(words)]
-    hit = [((sums[w] >> off) & ((1 << width) - 1)) != 0 for w, off, width in fields]
-    shape_cls = [len(sizes) for sizes, _, _ in axes]
-    out = []
-    for delta in _SIDES:
-        allowed = [
-            range(n) if d == 0 else [first if d < 0 else last]
-            for d, n, (_, first, last) in zip(delta, shape_cls, axes, strict=True)
-        ]
-        flag = jnp.bool_(False)
-        for cl in itertools.product(*allowed):
-            flag = flag | hit[int(np.ravel_multi_index(cl, shape_cls))]
-        out.append(flag.astype(jnp.int32))
-    return out
 
 
 def _round_kernel(
@@ -239,7 +164,7 @@ def _round_kernel(
         D, F = refs[n_in], refs[n_in + 1]
         R = refs[n_in + 2] if fused else None
 
-        def tile(i, j, l):  # the tile's (lexicon of) helpers, for traced tile indices
+        def tile(i, j, l):  # the helpers of tile (i, j, l), for traced tile indices
             x0, y0, z0 = i * TX, j * TY, l * TZ  # tile origin (grid coordinates)
 
             def win(ref, lead, dx, dy, dz):  # the tile's window shifted by (dx, dy, dz)
@@ -356,40 +281,6 @@ def _round_kernel(
             each_member(zero_flags)
 
     return kernel
-
-
-def _spread_masks(Fw: Array, nt) -> Array:
-    """(B, nx + 2, ny + 2, nz + 2) bordered flag masks (bit s = side s) -> (B, nx, ny, nz)
-    int32 activity of the next round: act[t] = OR over s of bit s of Fw[t - delta_s]."""
-    act = jnp.zeros((Fw.shape[0],) + tuple(nt), jnp.int32)
-    for s, (dx, dy, dz) in enumerate(_SIDES):
-        w = Fw[:, 1 - dx : 1 - dx + nt[0], 1 - dy : 1 - dy + nt[1], 1 - dz : 1 - dz + nt[2]]
-        act = act | ((w >> s) & 1)
-    return act
-
-
-def _work_list(act: Array):
-    """(B, nx, ny, nz) activity -> (count (1,) int32, (B * T,) int32 items q = tile * B
-    + member of the active ones, tile-major, in the first ``count`` entries)."""
-    flat = jnp.moveaxis(act, 0, -1).reshape(-1) != 0
-    pos = jnp.cumsum(flat.astype(jnp.int32)) - 1
-    W = flat.shape[0]
-    work = (
-        jnp.zeros(W, jnp.int32)
-        .at[jnp.where(flat, pos, W)]
-        .set(jnp.arange(W, dtype=jnp.int32), mode="drop")
-    )
-    return (pos[-1] + 1).reshape(1), work
-
-
-def _spread(F: Array) -> Array:
-    """([B,] nx, ny, nz, 27) side flags -> ([B,] nx, ny, nz) int32 activity of the next
-    round: act[t] = OR over sides s of F[t - delta_s, s]."""
-    lead = (0,) * (F.ndim - 4)
-    act = jnp.zeros(F.shape[:-1], jnp.int32)
-    for s, delta in enumerate(_SIDES):
-        act = jnp.maximum(act, _shift(F[..., s], lead + delta, 0))
-    return act
 
 
 def relax_tiled(
