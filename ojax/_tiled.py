@@ -438,37 +438,24 @@ def relax_tiled(
 
         init = (D0, Fa0, jnp.zeros(Fshape, jnp.int32), jnp.zeros(B, jnp.int32), jnp.int32(0))
         D, _, _, rounds, _ = lax.while_loop(cond, body, init)
-    elif worklist:
-        inner_at = (slice(None),) + tuple(slice(1, 1 + m) for m in nt)
-        act0 = _spread_masks(
-            jnp.zeros(Fshape, jnp.int32).at[inner_at].set(seed * ((1 << n_sides) - 1)), nt
-        )
-
-        def body(state):
-            D, act, rounds = state
-            for _ in range(unroll):
-                count, work = _work_list(act)
-                D, Fw = call(count, work, *consts, D, jnp.zeros(Fshape, jnp.int32))
-                rounds = rounds + jnp.any(act != 0, axis=(1, 2, 3)).astype(jnp.int32)
-                act = _spread_masks(Fw, nt)
-            return D, act, rounds
-
-        def cond(state):
-            return jnp.any(state[1] != 0) & jnp.all(state[2] < cap)
-
-        D, _, rounds = lax.while_loop(cond, body, (D0, act0, jnp.zeros(B, jnp.int32)))
-    else:
+    else:  # unfused: XLA derives each round's activity from the kernel's flags
         act0 = _spread(jnp.broadcast_to(seed[..., None], seed.shape + (n_sides,)))
         no_any = jnp.zeros((1, 1, 1), jnp.int32)  # per-program activity: not read
 
+        def one_round(D, act):  # -> labels, next activity
+            if worklist:  # the active items, flag masks into a zeroed buffer
+                count, work = _work_list(act)
+                D, Fw = call(count, work, *consts, D, jnp.zeros(Fshape, jnp.int32))
+                return D, _spread_masks(Fw, nt)
+            any_act = no_any if grid_members or B == 1 else jnp.max(act, axis=0)
+            D, F = call(any_act, act, *consts, D)
+            return D, _spread(F)
+
         def body(state):
             D, act, rounds = state
             for _ in range(unroll):
-                ran = jnp.any(act != 0, axis=(1, 2, 3))
-                any_act = no_any if grid_members or B == 1 else jnp.max(act, axis=0)
-                D, F = call(any_act, act, *consts, D)
-                rounds = rounds + ran.astype(jnp.int32)
-                act = _spread(F)
+                rounds = rounds + jnp.any(act != 0, axis=(1, 2, 3)).astype(jnp.int32)
+                D, act = one_round(D, act)
             return D, act, rounds
 
         def cond(state):

@@ -91,7 +91,7 @@ def _moves(raw: bytes, dtype: str, shape: tuple):
     keep = tuple(bool(k) for k in np.any(offs != 0, axis=1))
     if ndim == 1:
         offs = np.concatenate([offs, np.zeros((len(offs), 1), np.int64)], 1)
-    offs = offs[np.asarray(keep, bool)] if len(offs) else offs
+    offs = offs[np.asarray(keep, bool).reshape(-1)]
     if offs.shape[0] == 0:
         offs = np.zeros((1, offs.shape[1]), np.int64)
         offs[0, 0] = 1
@@ -440,8 +440,8 @@ def shortest_path(
             tiled engine runs one search in fused rounds (each tile program reads the
             previous round's side flags itself: one kernel launch per round, 4 rounds
             per host synchronisation) and a batch in unfused rounds (pairs: a member
-            loop in each tile's program; cost arrays: one program per tile and member),
-            the faster layouts measured on an H100.
+            loop in each tile's program; cost arrays: a work list of the active (tile,
+            member) items on 1 024 programs), the faster layouts measured on an H100.
         local: Gauss-Seidel sweeps of an active tile per round (static,
             ``engine="tiled"``; default 4).
         extract: path read-back (static): ``"loop"`` (a sequential walk, 8 hops per
