@@ -8,7 +8,11 @@ start/goal pairs, 64 vmapped cost arrays per engine against one of them, the pub
 (with and without the octile heuristic) and the input check.
 """
 
+import cProfile
+import functools
+import io
 import json
+import pstats
 import sys
 import time
 
@@ -18,6 +22,7 @@ import numpy as np
 
 import ojax  # noqa: E402
 from ojax import search  # noqa: E402
+from ojax._dense import _first_argmin, _windows  # noqa: E402
 from ojax.benchmarks import search as bs  # noqa: E402
 
 
@@ -33,13 +38,26 @@ def T(f, r=7):
     return round(float(np.median(ts)) * 1e3, 3), round(first, 2)
 
 
-def _jit_search(offsets, max_len, h, engine, extract="doubling"):
-    """The jitted private search (no input checks, no custom VJP) for one engine tuple."""
+# XLA compiler options tried on the whole search: the while loops as CUDA graphs with
+# conditional nodes (no host synchronisation per loop iteration, one graph launch)
+COMPILER_OPTIONS = {
+    "cb": {"xla_gpu_enable_command_buffer": "FUSION,CUSTOM_CALL,WHILE,CONDITIONAL"},
+    "cbm": {
+        "xla_gpu_enable_command_buffer": "FUSION,CUSTOM_CALL,WHILE,CONDITIONAL",
+        "xla_gpu_graph_min_graph_size": "1",
+    },
+}
+
+
+def _jit_search(offsets, max_len, h, engine, extract="doubling", copts=None):
+    """The jitted private search (no input checks, no custom VJP) for one engine tuple,
+    with optional XLA ``compiler_options``."""
     return jax.jit(
         lambda c, s, g: search._shortest_path_jit(
             c, s, g, h, offsets=offsets, max_len=max_len, inner=8, extract=extract,
             engine=engine,
-        )
+        ),
+        compiler_options=copts,
     )  # fmt: skip
 
 
@@ -193,7 +211,9 @@ def tiled(argv) -> dict:
 
     t_end = time.time() + (float(argv[3]) if len(argv) > 3 else 400)
     flags = ("noreadback", "profile", "nobatch")
-    picks = [a for a in argv[4:] if not a.startswith("variants=") and a not in flags]
+    opt_names = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("copts=")]
+    opt_names = opt_names[0] if opt_names else []  # each variant also with these options
+    picks = [a for a in argv[4:] if "=" not in a and a not in flags]
     picks = picks or ["base"]
     no_readback = "noreadback" in argv[4:]
     chosen = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("variants=")]
@@ -226,8 +246,8 @@ def tiled(argv) -> dict:
     ref = float(f(c, s, g).cost)
     print("dense", out["dense_ms"], flush=True)
 
-    def single(name, v):
-        f = _jit_search(st, L, h0, _engine(v))
+    def single(name, v, copts=None):
+        f = _jit_search(st, L, h0, _engine(v), copts=copts)
         out[name + "_ms"] = T(lambda: f(c, s, g), r=7)
         r = f(c, s, g)
         out[name + "_rounds"] = int(r.rounds)
@@ -235,6 +255,11 @@ def tiled(argv) -> dict:
 
     for name, v in variants.items():
         section(name, lambda name=name, v=v: single(name, v))
+        for o in opt_names:
+            section(
+                f"{name}_{o}",
+                lambda name=name, v=v, o=o: single(f"{name}_{o}", v, COMPILER_OPTIONS[o]),
+            )
 
     def readback(name, v):  # where the public call's time goes
         kw = {k: x for k, x in _tiled.tiled_options(_engine(v)).items() if "batch" not in k}
@@ -271,6 +296,23 @@ def tiled(argv) -> dict:
             (cap, int(relax(c, jnp.int32(cap))[1]), T(lambda cap=cap: relax(c, jnp.int32(cap)))[0])
             for cap in caps
         ]  # (cap, rounds run, median ms)
+        # the fixed part: the padded copy of the costs, the tight predecessors
+        ts, nt, _ = _tiled.tile_geometry((n,) * 3, kw["tile"])
+        pad = jax.jit(lambda c: _tiled._pad(c[None], (n,) * 3, ts, nt, jnp.inf))
+        out[name + "_pad_ms"] = T(lambda: pad(c))
+        cp = pad(c)
+        Dp = _tiled._pad(relax(c, jnp.int32(N + 1))[0][None], (n,) * 3, ts, nt, jnp.inf)
+        wins = [(slice(None),) + w for w in _windows(st, (1, 1, 1), (n,) * 3)]
+        pred = jax.jit(
+            lambda D, cp: _first_argmin(
+                (D[w] + cp[:, k][w] for k, w in enumerate(wins)), (1,) + (n,) * 3, D.dtype, len(st)
+            )
+        )
+        out[name + "_pred_ms"] = T(lambda: pred(Dp, cp))
+        init = jax.jit(
+            lambda: jnp.full((1,) + Dp.shape[1:], jnp.inf, jnp.float32).at[0, 1, 1, 1].set(0)
+        )
+        out[name + "_init_ms"] = T(init)
 
     if "profile" in argv[4:]:
         for name in picks[:1]:
@@ -289,12 +331,13 @@ def tiled(argv) -> dict:
     cs = jax.block_until_ready(lengths * u)
     del u
 
-    def batches(name, v):  # a fused variant keeps its batches fused (batch_fused)
+    def batches(name, v, copts=None):  # a fused variant keeps its batches fused (batch_fused)
         full = tuple(v) + (False,) * (9 - len(v)) + (bool(v[6]),) if len(v) < 10 else v
         static = (st, L, 8, "kernel", _engine(full))
-        one = jax.jit(lambda c, s, g: search._solve(c, s, g, h0, static))
-        pairs = jax.jit(jax.vmap(lambda s, g: search._solve(c, s, g, h0, static)))
-        costs = jax.jit(jax.vmap(lambda cc: search._solve(cc, S[0], G[0], h0, static)))
+        jit = functools.partial(jax.jit, compiler_options=copts)
+        one = jit(lambda c, s, g: search._solve(c, s, g, h0, static))
+        pairs = jit(jax.vmap(lambda s, g: search._solve(c, s, g, h0, static)))
+        costs = jit(jax.vmap(lambda cc: search._solve(cc, S[0], G[0], h0, static)))
         out[name + "_pairs64_ms"] = T(lambda: pairs(S, G), r=3)
         out[name + "_pairs_one_x8_ms"] = T(lambda: [one(c, S[i], G[i]) for i in range(8)], r=3)
         rp = pairs(S, G)
@@ -320,6 +363,11 @@ def tiled(argv) -> dict:
         if name.endswith("_grid"):
             v = v[:5] + (True,) + v[6:]
         section(name + "_batch", lambda name=name, v=v: batches(name, v))
+        for o in opt_names:
+            section(
+                f"{name}_{o}_batch",
+                lambda name=name, v=v, o=o: batches(f"{name}_{o}", v, COMPILER_OPTIONS[o]),
+            )
     print(json.dumps(out, indent=1))
     return out
 
@@ -358,6 +406,15 @@ def api_parts(argv) -> dict:
 
         out[f"n{m}_checks_ms"] = T(checks)
         out[f"n{m}_zeros_ms"] = T(lambda: jnp.zeros((), jnp.float32))
+        # the host's view of 20 public calls: where the Python thread waits or works
+        prof = cProfile.Profile()
+        prof.enable()
+        for _ in range(20):
+            jax.block_until_ready(ojax.shortest_path(c, offs, s, g, max_len=4 * m))
+        prof.disable()
+        text = io.StringIO()
+        pstats.Stats(prof, stream=text).sort_stats("tottime").print_stats(25)
+        out[f"n{m}_api_profile"] = text.getvalue().splitlines()[-40:]
         save_json_atomic(argv[1], out)
 
     for m in (n, 8):
