@@ -111,6 +111,11 @@ def _pad(x: Array, shape, ts, nt, fill) -> Array:
     return jnp.pad(x, widths, constant_values=fill)
 
 
+def _no_nan(x: Array) -> Array:
+    """NaN (no edge) as +inf."""
+    return jnp.where(jnp.isnan(x), jnp.asarray(jnp.inf, x.dtype), x)
+
+
 def _round_kernel(
     offsets, ts, shape, local, has_h, barrier, B, h_per_member=False, *, reload=False,
     grid_members=False, fused=False, own_costs=False, cg=False, packed=False, nt=None,
@@ -184,6 +189,7 @@ def _round_kernel(
                 ok = ok & (src[2] >= 0) & (src[2] < Z)
                 at = [jnp.clip(u, 0, n - 1) for u, n in zip(src, shape, strict=True)]
                 val = cost_ref[bb, k, at[0], at[1], at[2]]
+                ok = ok & (val == val)  # NaN: no edge
                 return jnp.where(ok, val, jnp.asarray(jnp.inf, val.dtype))
 
             def load_cin(b):
@@ -311,8 +317,8 @@ def relax_tiled(
     costs of their own (see the module docstring).
 
     Arguments:
-        cost: (K, X, Y, Z) outgoing costs (inf = no edge; moves leaving the grid are
-            ignored), or (B, K, X, Y, Z) one array per member.
+        cost: (K, X, Y, Z) outgoing costs (inf or NaN = no edge; moves leaving the grid
+            are ignored), or (B, K, X, Y, Z) one array per member.
         h: () or (X, Y, Z) admissible heuristic, or (B, X, Y, Z) one per member (only
             used to prune activity).
         start, goal: (3,) int32 grid points (inside the grid), or (B, 3) for B members.
@@ -370,7 +376,9 @@ def relax_tiled(
     N = math.prod(shape)
     cap = jnp.int32(N + 1) if max_rounds is None else jnp.asarray(max_rounds, jnp.int32)
     has_h = h.ndim > 0
-    cost_p = _pad(cost if own_costs else cost[None], shape, ts, nt, jnp.inf)
+    # NaN costs are no edge: replaced where they are read (the padded copy, or the kernel's
+    # gather and the predecessors' fused pad), so no cleaned copy of the costs is stored
+    cost_p = _pad(_no_nan(cost if own_costs else cost[None]), shape, ts, nt, jnp.inf)
     h_p = _pad(h.astype(dtype).reshape((-1,) + tuple(shape)), shape, ts, nt, 0) if has_h else None
 
     members = jnp.arange(B)

@@ -282,13 +282,17 @@ def _shortest_path_jit(
     goal_flat = jnp.ravel_multi_index(tuple(goal), shape, mode="clip")
     start_flat = jnp.ravel_multi_index(tuple(start), shape, mode="clip")
     # NaN costs (only possible under jit) are no edge; negative ones are rejected eagerly.
+    # The tiled engine replaces them where it reads the costs (no cleaned copy of the
+    # costs in memory: for 64 cost arrays of 100^3 cells that copy is 13 GB of traffic).
+    raw_cost = edge_cost
     edge_cost = jnp.where(jnp.isnan(edge_cost), jnp.inf, edge_cost)
+    tiled = engine[0] == "tiled"
     h = jnp.where(jnp.isnan(h), jnp.inf, h.astype(dtype))
     d0 = jnp.full(N, jnp.inf, dtype).at[start_flat].set(jnp.where(inside, 0.0, jnp.inf))
     d0 = d0.reshape(shape)
 
     d, rounds, pred = _fixed_point(
-        edge_cost, h, d0, goal, offsets, inner, start=start, engine=engine
+        raw_cost if tiled else edge_cost, h, d0, goal, offsets, inner, start=start, engine=engine
     )
     cost = d.reshape(-1)[goal_flat]
     found = jnp.isfinite(cost) & inside
@@ -308,6 +312,8 @@ def _shortest_path_jit(
         # The labels travel in the carry and are (formally) changed by the body: otherwise XLA
         # hoists this loop-invariant work out of the loop and runs it even for 0 iterations.
         d, _, _, _, r = state
+        # the cleaned costs depend on r, so that XLA keeps them in this (rare) loop body
+        edge_cost = jnp.where(jnp.isnan(raw_cost) | (r < 0), jnp.inf, raw_cost)
         # tight edge u -> v = u + o: d[v] >= fl(d[u] + cost), evaluated at the destination v
         tight = [d >= _shift(d + edge_cost[k], o, jnp.inf) for k, o in enumerate(offsets)]
         # unit cost on tight edges u -> u + o (written at the source u)

@@ -143,6 +143,38 @@ def test_tiled_unreachable_float32_and_vmap():
     assert not bool(r.found) and np.isinf(float(r.cost)) and int(r.length) == 0
 
 
+@pytest.mark.parametrize("engine", ["tiled", "tiled_masked", "blocks", "dense"])
+def test_nan_costs_are_no_edge_under_jit(engine):
+    """Under jit (where NaN is not rejected) a NaN cost is no edge, the same as inf, in
+    every engine; the tiled kernel replaces NaN where it reads the costs (padded copy or
+    masked gather), not in a stored cleaned copy."""
+    offsets, costs, s, g = random_cost_batch(1, seed=7)
+    holes = np.random.default_rng(8).random(costs[0].shape) < 0.3
+    c_nan, c_inf = np.where(holes, np.nan, costs[0]), np.where(holes, np.inf, costs[0])
+    ref = scipy_cost(c_inf, offsets, np.asarray(s), np.asarray(g))
+    if engine == "tiled_masked":
+        offs = tuple(tuple(int(v) for v in o) for o in offsets)
+        h0, ok = jnp.zeros(()), jnp.asarray(True)
+
+        def relax(c):
+            return _tiled.relax_tiled(c, h0, s, g, c.shape[1:], offs, ok, (2, 2, 4), 2, masked=True)
+
+        d_nan, _, p_nan = jax.jit(relax)(jnp.asarray(c_nan))
+        d_inf, _, p_inf = jax.jit(relax)(jnp.asarray(c_inf))
+        np.testing.assert_array_equal(np.asarray(d_nan), np.asarray(d_inf))
+        np.testing.assert_array_equal(np.asarray(p_nan), np.asarray(p_inf))
+        np.testing.assert_allclose(float(d_nan[tuple(np.asarray(g))]), ref, rtol=1e-12)
+        return
+    kw = {"tile": (2, 4, 4)} if engine == "tiled" else {"block": 3} if engine == "blocks" else {}
+
+    def solve(c):
+        return ojax.shortest_path(c, offsets, s, g, engine=engine, max_len=60, **kw)
+
+    r = jax.jit(solve)(jnp.asarray(c_nan))
+    assert_optimal(r, ref, c_inf, offsets, np.asarray(s), np.asarray(g))
+    assert float(r.cost) == float(jax.jit(solve)(jnp.asarray(c_inf)).cost)
+
+
 @pytest.mark.parametrize(
     "kwargs,field",
     [

@@ -189,6 +189,12 @@ TILED_VARIANTS = {
     "masked_wl": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 1024, True),
     "masked_u8_wl": ((2, 8, 32), 4, 8, 4, False, False, True, False, True, False, True, 1024, True),
     "wl1024_4x8x32": ((4, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 1024),
+    # batch layouts with smaller tiles (more items, less idle work per item)
+    "m_2x4x32": ((2, 4, 32), 4, 4, 4, False, False, True, False, True, False, None, 1024, True),
+    "m_1x8x32": ((1, 8, 32), 4, 4, 4, False, False, True, False, True, False, None, 1024, True),
+    "m_2x8x16": ((2, 8, 16), 4, 4, 4, False, False, True, False, True, False, None, 1024, True),
+    "m_wl_2x4x32": ((2, 4, 32), 4, 4, 4, False, False, True, False, True, False, True, 2048, True),
+    "m_l2": ((2, 8, 32), 2, 4, 4, False, False, True, False, True, False, None, 1024, True),
 }
 
 
@@ -331,39 +337,40 @@ def tiled(argv) -> dict:
     cs = jax.block_until_ready(lengths * u)
     del u
 
+    # one at a time: the default single-search engine (the public call's on a GPU), jitted
+    base_static = (st, L, 8, "doubling", _engine(TILED_VARIANTS["default"]))
+    one = jax.jit(lambda c, s, g: search._solve(c, s, g, h0, base_static))
+    base = {}
+
+    def baseline():
+        out["one_pairs_x8_ms"] = T(lambda: [one(c, S[i], G[i]) for i in range(8)], r=3)
+        out["one_costs_x8_ms"] = T(lambda: [one(cs[i], S[0], G[0]) for i in range(8)], r=3)
+        base["pairs"] = [float(one(c, S[i], G[i]).cost) for i in range(4)]
+        base["costs"] = [float(one(cs[i], S[0], G[0]).cost) for i in range(4)]
+
     def batches(name, v, copts=None):  # a fused variant keeps its batches fused (batch_fused)
         full = tuple(v) + (False,) * (9 - len(v)) + (bool(v[6]),) if len(v) < 10 else v
-        static = (st, L, 8, "kernel", _engine(full))
+        static = (st, L, 8, "doubling", _engine(full))
         jit = functools.partial(jax.jit, compiler_options=copts)
-        one = jit(lambda c, s, g: search._solve(c, s, g, h0, static))
         pairs = jit(jax.vmap(lambda s, g: search._solve(c, s, g, h0, static)))
         costs = jit(jax.vmap(lambda cc: search._solve(cc, S[0], G[0], h0, static)))
-        out[name + "_pairs64_ms"] = T(lambda: pairs(S, G), r=3)
-        out[name + "_pairs_one_x8_ms"] = T(lambda: [one(c, S[i], G[i]) for i in range(8)], r=3)
-        rp = pairs(S, G)
-        out[name + "_pairs_exact"] = all(
-            float(rp.cost[i]) == float(one(c, S[i], G[i]).cost) for i in range(4)
-        )
-        out[name + "_pairs_ratio"] = round(
-            out[name + "_pairs_one_x8_ms"][0] / 8 * 64 / out[name + "_pairs64_ms"][0], 2
-        )
-        out[name + "_costs64_ms"] = T(lambda: costs(cs), r=3)
-        out[name + "_costs_one_x8_ms"] = T(lambda: [one(cs[i], S[0], G[0]) for i in range(8)], r=3)
-        rc = costs(cs)
-        out[name + "_costs_exact"] = all(
-            float(rc.cost[i]) == float(one(cs[i], S[0], G[0]).cost) for i in range(4)
-        )
-        out[name + "_costs_ratio"] = round(
-            out[name + "_costs_one_x8_ms"][0] / 8 * 64 / out[name + "_costs64_ms"][0], 2
-        )
+        for what, f in (("pairs", lambda: pairs(S, G)), ("costs", lambda: costs(cs))):
+            out[f"{name}_{what}64_ms"] = T(f, r=3)
+            got = f().cost
+            out[f"{name}_{what}_exact"] = [float(got[i]) for i in range(4)] == base[what]
+            if f"one_{what}_x8_ms" in out:
+                ratio = out[f"one_{what}_x8_ms"][0] / 8 * 64 / out[f"{name}_{what}64_ms"][0]
+                out[f"{name}_{what}_ratio"] = round(ratio, 2)
 
     batch_names = picks + [p + "_grid" for p in picks if not TILED_VARIANTS[p][6]]
+    if "nobatch" not in argv[4:]:
+        section("one", baseline)
     for name in [] if "nobatch" in argv[4:] else batch_names:
         v = TILED_VARIANTS[name.removesuffix("_grid")]
         if name.endswith("_grid"):
             v = v[:5] + (True,) + v[6:]
         section(name + "_batch", lambda name=name, v=v: batches(name, v))
-        for o in opt_names:
+        for o in opt_names if name == batch_names[0] else []:  # the first pick only
             section(
                 f"{name}_{o}_batch",
                 lambda name=name, v=v, o=o: batches(f"{name}_{o}", v, COMPILER_OPTIONS[o]),
