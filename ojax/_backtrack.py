@@ -140,3 +140,104 @@ def _backtrack_kernel(pred, off, start, goal, found, max_len, interpret=None):
     )(pred.reshape(-1), off_flat, args, buf0)
     coords = jnp.stack(jnp.unravel_index(buf[:max_len], shape), -1).astype(jnp.int32)
     return out[0], coords, out[1] != 0
+
+
+def _backtrack_labels(d, cost, offsets, start, goal, found, max_len, interpret=None):
+    """The walk of :func:`_backtrack_kernel` without a predecessor array: each hop finds
+    the tight predecessor of its node from the final labels and the costs, so neither the
+    predecessors nor anything else is computed over the whole grid (for a batch of 64
+    searches on 100^3 grids that pass reads every member's costs once more).
+
+    At node v the predecessor is the first move k minimizing ``d[v - o_k] +
+    cost_k[v - o_k]`` over the moves whose source lies inside the grid, NaN costs being no
+    edge (none if all are inf): the same floating-point sums and tie rule as the
+    predecessors of the whole grid (``ojax._dense._first_argmin``), so the same path.
+    The K moves are the lanes of one vector (a power of two >= K): one gather of the
+    labels and one of the costs per hop.
+
+    Arguments:
+        d: (*shape) final labels; cost: (K, *shape) outgoing costs (inf or NaN: no edge);
+        offsets: static (K, ndim) moves; start, goal: (ndim,) int32; found: () bool;
+        max_len: static rows of the buffer.
+
+    Returns:
+        (hops, (max_len, ndim) int32 buffer goal first, reached the start).
+    """
+    from jax.experimental import pallas as pl
+
+    if interpret is None:
+        interpret = jax.default_backend() == "cpu"
+    shape = d.shape
+    ndim, N, K = len(shape), d.size, len(offsets)
+    lanes = max(32, 1 << (K - 1).bit_length())
+    strides = np.cumprod((1,) + shape[:0:-1])[::-1].astype(np.int64)
+    off = np.zeros((lanes, ndim), np.int64)
+    off[:K] = np.asarray(offsets, np.int64).reshape(K, ndim)
+    # per lane: the move's offset along each axis, then its flat offset and its cost base
+    table = np.concatenate([off.T, [off @ strides], [np.minimum(np.arange(lanes), K - 1) * N]])
+    table = jnp.asarray(table, jnp.int32)
+    flat = [
+        jnp.ravel_multi_index(tuple(p), shape, mode="clip").astype(jnp.int32) for p in (start, goal)
+    ]
+    args = jnp.stack(flat + [jnp.asarray(found, jnp.int32)])
+    inf = np.inf
+
+    def kernel(d_ref, c_ref, t_ref, arg_ref, buf_in, buf_ref, out_ref):
+        del buf_in  # aliased with buf_ref
+        start_f, goal_f, ok = arg_ref[0], arg_ref[1], arg_ref[2] != 0
+        lane = lax.broadcasted_iota(jnp.int32, (lanes,), 0)
+        o_flat, base = t_ref[ndim, :], t_ref[ndim + 1, :]
+
+        def pred(node):  # the tight predecessor's move (-1: none) and the predecessor
+            inside = lane < K
+            for a in range(ndim):  # the source's coordinate along axis a inside the grid
+                u = (node // int(strides[a])) % shape[a] - t_ref[a, :]
+                inside = inside & (u >= 0) & (u < shape[a])
+            src = jnp.where(inside, node - o_flat, node)
+            c = c_ref[base + src]
+            cand = jnp.where(inside & (c == c), d_ref[src] + c, jnp.asarray(inf, c.dtype))
+            best = jnp.min(cand)
+            k = jnp.min(jnp.where(cand == best, lane, lanes))
+            k = jnp.where(best < inf, k, -1)
+            step = jnp.sum(jnp.where(lane == k, o_flat, 0), dtype=jnp.int32)
+            return k.astype(jnp.int32), node - step
+
+        def cond(c):
+            node, steps, _, _, _, cyc = c
+            return ok & (node != start_f) & (steps < N) & ~cyc
+
+        def body(c):
+            node, steps, mark, power, lam, _ = c
+            k, nxt = pred(node)
+            buf_ref[jnp.minimum(steps + 1, max_len)] = nxt
+            renew = lam == power  # Brent: move the checkpoint, double the window
+            mark = jnp.where(renew, node, mark)
+            power = jnp.where(renew, power * 2, power)
+            lam = jnp.where(renew, 1, lam + 1)
+            return nxt, steps + 1, mark, power, lam, (nxt == mark) | (k < 0)
+
+        one, zero = jnp.int32(1), jnp.int32(0)
+        c0 = (goal_f, zero, jnp.int32(-1), one, one, jnp.bool_(False))
+        node, steps, *_ = lax.while_loop(cond, body, c0)
+        out_ref[0] = steps
+        out_ref[1] = (ok & (node == start_f)).astype(jnp.int32)
+
+    extra = {}
+    if not interpret:
+        from jax.experimental.pallas import triton as plt
+
+        extra["compiler_params"] = plt.CompilerParams(num_warps=1, num_stages=1)
+    buf0 = jnp.broadcast_to(flat[1], (max_len + 1,))
+    buf, out = pl.pallas_call(
+        kernel,
+        out_shape=(
+            jax.ShapeDtypeStruct((max_len + 1,), jnp.int32),
+            jax.ShapeDtypeStruct((2,), jnp.int32),
+        ),
+        input_output_aliases={4: 0},
+        interpret=interpret,
+        name="ojax_backtrack_labels",
+        **extra,
+    )(d.reshape(-1), cost.reshape(-1), table, args, buf0)
+    coords = jnp.stack(jnp.unravel_index(buf[:max_len], shape), -1).astype(jnp.int32)
+    return out[0], coords, out[1] != 0

@@ -57,7 +57,12 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from ojax._backtrack import _backtrack, _backtrack_doubling, _backtrack_kernel
+from ojax._backtrack import (
+    _backtrack,
+    _backtrack_doubling,
+    _backtrack_kernel,
+    _backtrack_labels,
+)
 from ojax._blocks import pad_grid, relax_blocks
 from ojax._dense import _incoming, _relax, _shift
 from ojax._inputs import (
@@ -303,10 +308,12 @@ def _shortest_path_jit(
     # otherwise) find a fewest-hops path inside the tight subgraph, which contains the
     # acyclic history of the relaxation from start to goal: its hop labels strictly
     # decrease along tight predecessors.
-    backtrack = {"loop": _backtrack, "doubling": _backtrack_doubling, "kernel": _backtrack_kernel}[
-        extract
-    ]
-    hops, buf, reached = backtrack(pred, off, start, goal, found, max_len)
+    walks = {"loop": _backtrack, "doubling": _backtrack_doubling, "kernel": _backtrack_kernel}
+    backtrack = walks.get(extract, _backtrack_kernel)  # "labels": the kernel walk in redo
+    if extract == "labels":  # no predecessor array (XLA drops the engine's)
+        hops, buf, reached = _backtrack_labels(d, raw_cost, offsets, start, goal, found, max_len)
+    else:
+        hops, buf, reached = backtrack(pred, off, start, goal, found, max_len)
 
     def redo(state):
         # The labels travel in the carry and are (formally) changed by the body: otherwise XLA
@@ -510,8 +517,10 @@ def shortest_path(
             raise ValueError(f"{name} must be an int array of shape ({ndim},), got {p_np!r}")
         if np.any(p_np < 0) or np.any(p_np >= np.asarray(shape)):
             raise ValueError(_out_of_grid(name, p_np, shape)())
-    if extract not in ("auto", "loop", "doubling", "kernel"):
-        raise ValueError(f"extract must be 'auto', 'loop', 'doubling' or 'kernel', got {extract!r}")
+    if extract not in ("auto", "loop", "doubling", "kernel", "labels"):
+        raise ValueError(
+            f"extract must be 'auto', 'loop', 'doubling', 'kernel' or 'labels', got {extract!r}"
+        )
     if int(inner) < 1:
         raise ValueError(f"inner must be >= 1, got {inner}")
     unit3, keep, offs_t = _moves(offs_np.tobytes(), offs_np.dtype.str, offs_np.shape)

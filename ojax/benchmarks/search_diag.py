@@ -219,6 +219,8 @@ def tiled(argv) -> dict:
     flags = ("noreadback", "profile", "nobatch")
     opt_names = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("copts=")]
     opt_names = opt_names[0] if opt_names else []  # each variant also with these options
+    walks = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("walks=")]
+    walks = walks[0] if walks else ["doubling"]  # path read-backs (suffix but doubling)
     picks = [a for a in argv[4:] if "=" not in a and a not in flags]
     picks = picks or ["base"]
     no_readback = "noreadback" in argv[4:]
@@ -252,20 +254,25 @@ def tiled(argv) -> dict:
     ref = float(f(c, s, g).cost)
     print("dense", out["dense_ms"], flush=True)
 
-    def single(name, v, copts=None):
-        f = _jit_search(st, L, h0, _engine(v), copts=copts)
+    def single(name, v, copts=None, walk="doubling"):
+        f = _jit_search(st, L, h0, _engine(v), walk, copts=copts)
         out[name + "_ms"] = T(lambda: f(c, s, g), r=7)
         r = f(c, s, g)
         out[name + "_rounds"] = int(r.rounds)
         out[name + "_exact"] = float(r.cost) == ref
 
+    def suffix(walk):
+        return "" if walk == "doubling" else "_" + walk
+
     for name, v in variants.items():
-        section(name, lambda name=name, v=v: single(name, v))
-        for o in opt_names:
-            section(
-                f"{name}_{o}",
-                lambda name=name, v=v, o=o: single(f"{name}_{o}", v, COMPILER_OPTIONS[o]),
-            )
+        for w in walks:
+            nw = name + suffix(w)
+            section(nw, lambda nw=nw, v=v, w=w: single(nw, v, walk=w))
+            for o in opt_names:
+                section(
+                    f"{nw}_{o}",
+                    lambda nw=nw, v=v, o=o, w=w: single(f"{nw}_{o}", v, COMPILER_OPTIONS[o], w),
+                )
 
     def readback(name, v):  # where the public call's time goes
         kw = {k: x for k, x in _tiled.tiled_options(_engine(v)).items() if "batch" not in k}
@@ -348,9 +355,9 @@ def tiled(argv) -> dict:
         base["pairs"] = [float(one(c, S[i], G[i]).cost) for i in range(4)]
         base["costs"] = [float(one(cs[i], S[0], G[0]).cost) for i in range(4)]
 
-    def batches(name, v, copts=None):  # a fused variant keeps its batches fused (batch_fused)
+    def batches(name, v, copts=None, walk="doubling"):  # fused variants: batch_fused
         full = tuple(v) + (False,) * (9 - len(v)) + (bool(v[6]),) if len(v) < 10 else v
-        static = (st, L, 8, "doubling", _engine(full))
+        static = (st, L, 8, walk, _engine(full))
         jit = functools.partial(jax.jit, compiler_options=copts)
         pairs = jit(jax.vmap(lambda s, g: search._solve(c, s, g, h0, static)))
         costs = jit(jax.vmap(lambda cc: search._solve(cc, S[0], G[0], h0, static)))
@@ -369,11 +376,14 @@ def tiled(argv) -> dict:
         v = TILED_VARIANTS[name.removesuffix("_grid")]
         if name.endswith("_grid"):
             v = v[:5] + (True,) + v[6:]
-        section(name + "_batch", lambda name=name, v=v: batches(name, v))
+        for w in walks if name == batch_names[0] else walks[-1:]:  # all for the first
+            nw = name + suffix(w)
+            section(nw + "_batch", lambda nw=nw, v=v, w=w: batches(nw, v, walk=w))
         for o in opt_names if name == batch_names[0] else []:  # the first pick only
+            nw = name + suffix(walks[-1])
             section(
-                f"{name}_{o}_batch",
-                lambda name=name, v=v, o=o: batches(f"{name}_{o}", v, COMPILER_OPTIONS[o]),
+                f"{nw}_{o}_batch",
+                lambda nw=nw, v=v, o=o: batches(f"{nw}_{o}", v, COMPILER_OPTIONS[o], walks[-1]),
             )
     print(json.dumps(out, indent=1))
     return out
