@@ -80,8 +80,8 @@ __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
 
 # tiled engine defaults after (tile, local): unroll 4, 4 warps, no reload, no grid_members,
 # fused, no cg, packed, batch_fused off, batch_worklist None (cost arrays only), 1024
-# programs, masked off
-_TILED_DEFAULTS = (4, 4, False, False, True, False, True, False, None, 1024, False)
+# programs, masked (cost windows gathered from the unpadded costs)
+_TILED_DEFAULTS = (4, 4, False, False, True, False, True, False, None, 1024, True)
 
 
 @functools.lru_cache(maxsize=256)
@@ -393,6 +393,23 @@ _shortest_path_vjp.defvjp(_sp_fwd, _sp_bwd)
 _solve = jax.jit(_shortest_path_vjp, static_argnums=4)
 
 
+def _flag(kind, x) -> Array:
+    """One input check of the public call, as a device bool (see :func:`_solve_checked`)."""
+    if kind == "cost":
+        return _any_negative_or_nan(x)
+    if kind == "nan":
+        return _any_nan(x)
+    return _outside(x, kind[1])  # ("outside", grid shape)
+
+
+@functools.partial(jax.jit, static_argnums=(4, 5))
+def _solve_checked(edge_cost, start, goal, h, static, kinds, operands):
+    """:data:`_solve` and the public call's input checks in one executable (one dispatch,
+    one read-back): (result, (len(kinds),) bool flags)."""
+    res = _shortest_path_vjp(edge_cost, start, goal, h, static)
+    return res, jnp.stack([_flag(k, x) for k, x in zip(kinds, operands, strict=True)])
+
+
 @functools.partial(jax.jit, static_argnums=(0, 1))
 def _eval_heuristic(heuristic, shape, goal):
     """heuristic(coords, goal) as one compiled computation (not op by op)."""
@@ -461,8 +478,11 @@ def shortest_path(
             loop iteration; best on CPU), ``"doubling"`` (pointer doubling, log2(N)
             vectorized gathers for each of the ``max_len`` rows, no per-hop loop),
             ``"kernel"`` (the walk inside one Pallas program: no host synchronisation
-            per hop; interpreted on the CPU) or ``"auto"`` (loop on CPU, doubling
-            elsewhere; on an H200 doubling and kernel were within 0.3 ms).
+            per hop; interpreted on the CPU), ``"labels"`` (that walk finding each
+            hop's tight predecessor from the labels and the costs: no pass over the
+            grid for predecessors; needs K * prod(grid_shape) < 2**31) or ``"auto"``
+            (loop on CPU, labels elsewhere: 64 vmapped 100^3 searches 4-14 ms faster
+            than with doubling on an H200, one search within noise).
 
     Returns:
         :class:`ShortestPath` (``cost``, ``path``, ``length``, ``found``, ...).
@@ -491,27 +511,24 @@ def shortest_path(
             f"offsets must be an int array of shape (K, ndim) = ({edge_cost.shape[0]}, {ndim}),"
             f" got {offs_np.dtype} {offs_np.shape}"
         )
-    # Checks of device values run on the device (no copy of the costs to the host) and
-    # are read back together, in one transfer, after the search is dispatched: on an
-    # H100 each host round trip cost about 0.5 ms (the public call had 2.2 ms of fixed
-    # overhead with four of them, 12 Dec 2026). Host values are checked at once.
-    checks = []  # (device bool, message maker)
+    # Checks of device values run on the device (no copy of the costs to the host), in
+    # the search's own executable, and are read back in one transfer: on an H200 each
+    # eager dispatch cost 0.2-0.9 ms and each read-back 0.5 ms (the public call had
+    # 1.3-1.9 ms of fixed overhead with separate checks, 13 Dec 2026). Host values are
+    # checked at once.
+    checks = []  # (static kind, device operand, message maker)
     if not isinstance(edge_cost, jax.core.Tracer):
-        checks.append((_any_negative_or_nan(edge_cost), lambda: _NEGATIVE_COST))
+        checks.append(("cost", edge_cost, lambda: _NEGATIVE_COST))
     for name, p in (("start", start), ("goal", goal)):
         if isinstance(p, jax.core.Tracer):
             continue
-        if isinstance(p, jax.Array):  # metadata now, the range with the other checks
+        if isinstance(p, jax.Array):  # metadata now, the range with the search
             if p.shape != (ndim,) or not jnp.issubdtype(p.dtype, jnp.integer):
                 raise ValueError(
                     f"{name} must be an int array of shape ({ndim},), got {p.dtype} {p.shape}"
                 )
-            flag = _outside(p, tuple(shape))
-            if not isinstance(flag, jax.core.Tracer):
-                checks.append((flag, _out_of_grid(name, p, shape)))
-                continue
-            # under an outer trace a concrete device value is read on the host (once, at
-            # trace time)
+            checks.append((("outside", tuple(shape)), p, _out_of_grid(name, p, shape)))
+            continue
         p_np = np.asarray(p)
         if p_np.shape != (ndim,) or not np.issubdtype(p_np.dtype, np.integer):
             raise ValueError(f"{name} must be an int array of shape ({ndim},), got {p_np!r}")
@@ -551,7 +568,7 @@ def shortest_path(
     eng = {
         "blocks": ("blocks", int(block), int(chunk), 1, 1),
         # fused rounds, packed flags, batches unfused (cost arrays on a work list of active
-        # items), padded costs: the options of ojax._tiled.tiled_options after the tile
+        # items), unpadded costs: the options of ojax._tiled.tiled_options after the tile
         "tiled": ("tiled", tile, int(local)) + _TILED_DEFAULTS,
         "dense": ("dense",),
     }[engine]
@@ -559,16 +576,22 @@ def shortest_path(
     max_len = N if max_len is None else int(max_len)
     if max_len < 1:
         raise ValueError(f"max_len must be >= 1, got {max_len}")
-    if extract == "auto":  # H100, 100^3: doubling 0.25 ms faster than the walk (400 rows)
-        extract = "loop" if jax.default_backend() == "cpu" else "doubling"
+    # the labels walk indexes the costs with int32 flat indices
+    small = edge_cost.shape[0] * N < 2**31
+    if extract == "auto":  # measured: BENCHMARKS.md "Gait planning" (fifth session)
+        extract = "loop" if jax.default_backend() == "cpu" else "labels" if small else "doubling"
+    if extract == "labels" and not small:
+        raise ValueError(
+            f"extract='labels' needs K * prod(grid_shape) < 2**31, got {edge_cost.shape[0] * N}"
+        )
     # internally ndim >= 2 (a trailing unit axis for 1-D grids), and no zero moves
     cost_in = edge_cost
     if ndim == 1:  # a second axis of one cell (the engines are written for ndim >= 2)
         cost_in = edge_cost[..., None]
     if not all(keep):  # zero moves are dropped
         cost_in = cost_in[np.flatnonzero(keep)]
-    if heuristic is None:
-        h = jnp.zeros((), cost_in.dtype)
+    if heuristic is None:  # a host zero (no eager device op)
+        h = np.zeros((), cost_in.dtype)
     elif callable(heuristic):
         h = _eval_heuristic(heuristic, tuple(shape), jnp.asarray(goal))
     else:
@@ -576,7 +599,7 @@ def shortest_path(
     if h.ndim and h.shape != shape:
         raise ValueError(f"heuristic must have the grid shape {shape}, got {h.shape}")
     if heuristic is not None and not isinstance(h, jax.core.Tracer):
-        checks.append((_any_nan(h), lambda: "heuristic must not be NaN (valid range [-inf, inf])"))
+        checks.append(("nan", h, lambda: "heuristic must not be NaN (valid range [-inf, inf])"))
     if ndim == 1:
         h = h[..., None] if h.ndim else h
     start = jnp.concatenate([jnp.asarray(start), jnp.zeros(1, jnp.int32)]) if ndim == 1 else start
@@ -584,15 +607,21 @@ def shortest_path(
     if not any(keep):  # no moves at all: only start == goal is reachable (one inf move)
         cost_in = jnp.full((1,) + cost_in.shape[1:], jnp.inf, cost_in.dtype)
     static = (offs_t, max_len, int(inner), extract, eng)
-    # the flags are stacked before the search is dispatched, so reading them waits for
-    # the checks only, not for the search
-    flags = jnp.stack([f for f, _ in checks]) if checks else None
-    res = _solve(cost_in, jnp.asarray(start), jnp.asarray(goal), h, static)
-    # (under an outer jit even a closed-over constant's check is traced: skip it then)
-    if flags is not None and not isinstance(flags, jax.core.Tracer):
-        for bad, (_, message) in zip(np.asarray(flags), checks, strict=True):
-            if bad:
-                raise ValueError(message())
+    start, goal = (p if isinstance(p, jax.Array) else np.asarray(p) for p in (start, goal))
+    if not checks:
+        res = _solve(cost_in, start, goal, h, static)
+    else:
+        kinds, operands = tuple(k for k, _, _ in checks), tuple(x for _, x, _ in checks)
+        res, flags = _solve_checked(cost_in, start, goal, h, static, kinds, operands)
+        if not isinstance(flags, jax.core.Tracer):
+            for bad, (_, _, message) in zip(np.asarray(flags), checks, strict=True):
+                if bad:
+                    raise ValueError(message())
+        else:  # under an outer trace: concrete grid points are read on the host, once
+            for kind, p, message in checks:  # (a closed-over constant's cost is not)
+                if kind[0] == "outside" and _concrete(p) is not None:
+                    if np.any(_concrete(p) < 0) or np.any(_concrete(p) >= np.asarray(shape)):
+                        raise ValueError(message())
     if ndim == 1:
         res = res._replace(path=res.path[:, :1])
     return res
