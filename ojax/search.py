@@ -402,6 +402,17 @@ def _flag(kind, x) -> Array:
     return _outside(x, kind[1])  # ("outside", grid shape)
 
 
+@functools.partial(jax.jit, static_argnums=0)
+def _check_flags(kinds, operands):
+    """The public call's input checks in one executable: (len(kinds),) bool flags."""
+    return jnp.stack([_flag(k, x) for k, x in zip(kinds, operands, strict=True)])
+
+
+# The public call's checks: True, one executable before the search whose flags are copied
+# to the host while the search runs; False, inside the search's executable (read after it).
+_CHECKS_FIRST = True
+
+
 @functools.partial(jax.jit, static_argnums=(4, 5))
 def _solve_checked(edge_cost, start, goal, h, static, kinds, operands):
     """:data:`_solve` and the public call's input checks in one executable (one dispatch,
@@ -612,7 +623,13 @@ def shortest_path(
         res = _solve(cost_in, start, goal, h, static)
     else:
         kinds, operands = tuple(k for k, _, _ in checks), tuple(x for _, x, _ in checks)
-        res, flags = _solve_checked(cost_in, start, goal, h, static, kinds, operands)
+        if _CHECKS_FIRST:  # the flags travel to the host while the search runs
+            flags = _check_flags(kinds, operands)
+            if not isinstance(flags, jax.core.Tracer):
+                flags.copy_to_host_async()
+            res = _solve(cost_in, start, goal, h, static)
+        else:
+            res, flags = _solve_checked(cost_in, start, goal, h, static, kinds, operands)
         if not isinstance(flags, jax.core.Tracer):
             for bad, (_, _, message) in zip(np.asarray(flags), checks, strict=True):
                 if bad:

@@ -332,8 +332,20 @@ def tiled(argv) -> dict:
             section(name + "_profile", lambda name=name: profile(name, TILED_VARIANTS[name]))
     for name in [] if no_readback else picks:
         section(name + "_readback", lambda name=name: readback(name, TILED_VARIANTS[name]))
+
+    def api_modes():  # the public call: checks first or inside the search; jitted
+        for first in (True, False):
+            search._CHECKS_FIRST = first
+            out[f"api_checks_first_{first}_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g))
+        search._CHECKS_FIRST = True
+        jitted = jax.jit(lambda c, s, g: ojax.shortest_path(c, offs, s, g))
+        out["api_jitted_ms"] = T(lambda: jitted(c, s, g))
+        small = jnp.ones(3)
+        out["read_small_ms"] = T(lambda: np.asarray(small + 1))  # one tiny op and its D2H
+        out["ready_ms"] = T(lambda: small)  # block_until_ready on a ready array
+
     if api:  # the public call with its default engine
-        section("api", lambda: out.update(api_ms=T(lambda: ojax.shortest_path(c, offs, s, g))))
+        section("api", api_modes)
     section("check", lambda: out.update(check_ms=T(lambda: search._any_negative_or_nan(c))))
 
     rng = np.random.default_rng(4)
