@@ -111,6 +111,12 @@ def _pad(x: Array, shape, ts, nt, fill) -> Array:
     return jnp.pad(x, widths, constant_values=fill)
 
 
+# Unfused rounds write each tile's side flags as one bit mask into a zeroed buffer (idle
+# tiles and members write nothing), as work-list rounds do; False: 27 int32 flags per tile
+# and member, zeros included (the earlier layout, kept for same-run comparisons).
+_UNFUSED_MASKS = True
+
+
 def _no_nan(x: Array) -> Array:
     """NaN (no edge) as +inf."""
     return jnp.where(jnp.isnan(x), jnp.asarray(jnp.inf, x.dtype), x)
@@ -119,7 +125,7 @@ def _no_nan(x: Array) -> Array:
 def _round_kernel(
     offsets, ts, shape, local, has_h, barrier, B, h_per_member=False, *, reload=False,
     grid_members=False, fused=False, own_costs=False, cg=False, packed=False, nt=None,
-    worklist=False, masked=False,
+    worklist=False, masked=False, bitmasks=False,
 ):  # fmt: skip
     """The kernel of one round (see the module docstring), for static moves and tiles, and
     B members (start/goal pairs) that share the costs.
@@ -146,7 +152,8 @@ def _round_kernel(
     TX, TY, TZ = ts
     X, Y, Z = shape
     per_program = grid_members or B == 1
-    masks = fused or worklist  # flags as one bit mask per tile (bordered buffer)
+    masks = fused or worklist or bitmasks  # flags as one bit mask per tile (bordered buffer)
+    zeroed = worklist or bitmasks  # the mask buffer comes zeroed: idle items write nothing
 
     def each_member(fn):  # fn(b) for b < B (a loop inside the kernel when B > 1)
         if B == 1:
@@ -165,7 +172,7 @@ def _round_kernel(
             any_ref, act_ref = refs.pop(0), refs.pop(0)
         goal_ref, cost_ref = refs.pop(0), refs.pop(0)
         h_ref = refs.pop(0) if has_h else None
-        n_in = 3 if fused else 2 if worklist else 1  # aliased inputs, then the outputs
+        n_in = 3 if fused else 2 if zeroed else 1  # aliased inputs, then the outputs
         D, F = refs[n_in], refs[n_in + 1]
         R = refs[n_in + 2] if fused else None
 
@@ -211,7 +218,8 @@ def _round_kernel(
                     F[b, i, j, l, s] = v
 
             def zero_flags(b):
-                put_flags(b, [jnp.int32(0)] * len(_SIDES))
+                if not zeroed:
+                    put_flags(b, [jnp.int32(0)] * len(_SIDES))
 
             xs = x0 + lax.broadcasted_iota(jnp.int32, ts, 0)
             ys = y0 + lax.broadcasted_iota(jnp.int32, ts, 1)
@@ -369,6 +377,7 @@ def relax_tiled(
         raise ValueError(f"h has {h.shape[0]} members, start/goal {B}")
     if worklist and fused:
         raise ValueError("worklist rounds are unfused: pass fused=False")
+    bitmasks = _UNFUSED_MASKS and not (fused or worklist)
     grid_members = (grid_members or fused or own_costs) and B > 1 and not worklist
     valid_start = jnp.broadcast_to(jnp.asarray(valid_start), (B,))
     ts, nt, Dshape = tile_geometry(shape, tile)
@@ -393,7 +402,7 @@ def relax_tiled(
     kernel = _round_kernel(
         offsets, ts, shape, int(local), has_h, not interpret, B, hpm,
         reload=reload, grid_members=grid_members, fused=fused, own_costs=own_costs, cg=cg,
-        packed=packed, nt=nt, worklist=worklist, masked=masked,
+        packed=packed, nt=nt, worklist=worklist, masked=masked, bitmasks=bitmasks,
     )  # fmt: skip
     extra = {}
     if not interpret:
@@ -415,7 +424,7 @@ def relax_tiled(
             jax.ShapeDtypeStruct((B,), jnp.int32),
         )
         aliases = {d_index: 0, d_index + 1: 1, d_index + 2: 2}
-    elif worklist:  # flag words, aliased to a zeroed input
+    elif worklist or bitmasks:  # flag words, aliased to a zeroed input
         out_shape = (labels_out, jax.ShapeDtypeStruct(Fshape, jnp.int32))
         aliases = {d_index: 0, d_index + 1: 1}
     else:
@@ -456,6 +465,9 @@ def relax_tiled(
                 D, Fw = call(count, work, *consts, D, jnp.zeros(Fshape, jnp.int32))
                 return D, _spread_masks(Fw, nt)
             any_act = no_any if grid_members or B == 1 else jnp.max(act, axis=0)
+            if bitmasks:
+                D, Fw = call(any_act, act, *consts, D, jnp.zeros(Fshape, jnp.int32))
+                return D, _spread_masks(Fw, nt)
             D, F = call(any_act, act, *consts, D)
             return D, _spread(F)
 

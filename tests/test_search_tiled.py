@@ -319,3 +319,23 @@ def test_tiled_variants_match_scipy(kw, variant_reference):
         if not ON_GPU and "programs" not in kw:  # sequential tiles: same labels, rounds
             np.testing.assert_array_equal(d, d0)
             np.testing.assert_array_equal(np.asarray(rounds), np.asarray(rounds0))
+
+
+@pytest.mark.parametrize("grid_members", [False, True])
+def test_unfused_bit_masks_equal_flag_arrays(grid_members, variant_reference, monkeypatch):
+    """Unfused rounds with one flag bit mask per tile into a zeroed buffer (idle items
+    write nothing) give the labels and round counts of the 27-flag layout (the
+    interpreter runs the tiles in the same order; on a GPU: the same optima)."""
+    offsets, cases, _ = variant_reference
+    for c, S, G, ok, _ in cases:
+        runs = []
+        for masks in (True, False):
+            monkeypatch.setattr(_tiled, "_UNFUSED_MASKS", masks)
+            runs.append(_relax_variant(offsets, c, S, G, ok, grid_members=grid_members)[:2])
+        (d1, r1), (d0, r0) = runs
+        if ON_GPU:
+            g = (slice(None),) * (np.ndim(S) - 1) + tuple(np.reshape(G, (-1, 3)).T)
+            np.testing.assert_array_equal(np.asarray(d1)[g], np.asarray(d0)[g])
+        else:
+            np.testing.assert_array_equal(np.asarray(d1), np.asarray(d0))
+            np.testing.assert_array_equal(np.asarray(r1), np.asarray(r0))

@@ -216,7 +216,7 @@ def tiled(argv) -> dict:
     from ojax.chunkstore import save_json_atomic
 
     t_end = time.time() + (float(argv[3]) if len(argv) > 3 else 400)
-    flags = ("noreadback", "profile", "nobatch")
+    flags = ("noreadback", "profile", "nobatch", "flags27")
     opt_names = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("copts=")]
     opt_names = opt_names[0] if opt_names else []  # each variant also with these options
     walks = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("walks=")]
@@ -391,6 +391,16 @@ def tiled(argv) -> dict:
         for w in walks if name == batch_names[0] else walks[-1:]:  # all for the first
             nw = name + suffix(w)
             section(nw + "_batch", lambda nw=nw, v=v, w=w: batches(nw, v, walk=w))
+        if "flags27" in argv[4:] and name == batch_names[0]:  # unfused 27-flag layout
+
+            def flags27(name=name, v=v):
+                _tiled._UNFUSED_MASKS = False
+                try:
+                    batches(name + suffix(walks[-1]) + "_flags27", v, walk=walks[-1])
+                finally:
+                    _tiled._UNFUSED_MASKS = True
+
+            section(name + "_flags27_batch", flags27)
         for o in opt_names if name == batch_names[0] else []:  # the first pick only
             nw = name + suffix(walks[-1])
             section(
