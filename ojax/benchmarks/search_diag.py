@@ -216,7 +216,7 @@ def tiled(argv) -> dict:
     from ojax.chunkstore import save_json_atomic
 
     t_end = time.time() + (float(argv[3]) if len(argv) > 3 else 400)
-    flags = ("noreadback", "profile", "nobatch", "flags27")
+    flags = ("noreadback", "profile", "nobatch", "flags27", "batchwalks")
     opt_names = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("copts=")]
     opt_names = opt_names[0] if opt_names else []  # each variant also with these options
     walks = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("walks=")]
@@ -388,7 +388,7 @@ def tiled(argv) -> dict:
         v = TILED_VARIANTS[name.removesuffix("_grid")]
         if name.endswith("_grid"):
             v = v[:5] + (True,) + v[6:]
-        for w in walks if name == batch_names[0] else walks[-1:]:  # all for the first
+        for w in walks if "batchwalks" in argv[4:] else walks[-1:]:  # flag: every walk
             nw = name + suffix(w)
             section(nw + "_batch", lambda nw=nw, v=v, w=w: batches(nw, v, walk=w))
         if "flags27" in argv[4:] and name == batch_names[0]:  # unfused 27-flag layout
