@@ -23,7 +23,7 @@ __all__ = [
 def _any_negative_or_nan(c):
     # two float reductions (vectorized) instead of a boolean one: the sum is NaN iff a
     # cost is NaN or both +inf and -inf occur, and -inf is caught by the minimum
-    return (jnp.min(c) < 0) | jnp.isnan(jnp.sum(c))
+    return (jnp.min(c, initial=jnp.inf) < 0) | jnp.isnan(jnp.sum(c))
 
 
 @jax.jit

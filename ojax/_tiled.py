@@ -111,10 +111,12 @@ def _pad(x: Array, shape, ts, nt, fill) -> Array:
     return jnp.pad(x, widths, constant_values=fill)
 
 
-# Unfused rounds write each tile's side flags as one bit mask into a zeroed buffer (idle
-# tiles and members write nothing), as work-list rounds do; False: 27 int32 flags per tile
-# and member, zeros included (the earlier layout, kept for same-run comparisons).
-_UNFUSED_MASKS = True
+# True: unfused rounds write each tile's side flags as one bit mask into a zeroed buffer
+# (idle tiles and members write nothing), as work-list rounds do. False (the default, the
+# layout every GPU timing of the member loop used): 27 int32 flags per tile and member,
+# zeros included. Tested equal in the interpreter; not yet timed on a GPU
+# (``search_diag ... flags27`` compares the two).
+_UNFUSED_MASKS = False
 
 
 def _no_nan(x: Array) -> Array:

@@ -141,6 +141,11 @@ def test_unreachable_and_trivial():
     assert not bool(r.found) and np.isinf(float(r.cost)) and int(r.length) == 0
     r = ojax.shortest_path(cost, offsets, np.array([2, 3]), np.array([2, 3]))
     assert bool(r.found) and float(r.cost) == 0.0 and int(r.length) == 1
+    no_moves = (np.ones((0, 3, 3)), np.zeros((0, 2), int))  # K = 0: only start == goal
+    r = ojax.shortest_path(*no_moves, np.array([0, 0]), np.array([2, 2]))
+    assert not bool(r.found) and np.isinf(float(r.cost))
+    r = ojax.shortest_path(*no_moves, np.array([1, 1]), np.array([1, 1]))
+    assert bool(r.found) and float(r.cost) == 0.0 and int(r.length) == 1
 
 
 def test_one_dimensional_and_truncation():
@@ -269,11 +274,15 @@ def test_grid_offsets():
         ojax.grid_offsets(3, 10)
 
 
-@pytest.mark.parametrize("max_len,extract", [(None, "doubling"), (3, "doubling"), (3, "kernel")])
+@pytest.mark.parametrize(
+    "max_len,extract",
+    [(None, "doubling"), (3, "doubling"), (3, "kernel"), (None, "labels"), (3, "labels")],
+)
 def test_doubling_and_kernel_extraction_equal_loop(max_len, extract):
-    """Pointer doubling and the one-program walk (Pallas; interpreted here) read back the
-    same path as the XLA walk, also truncated; all zero costs (tight predecessors that
-    cycle) fall back to a fewest-hops path of cost 0."""
+    """Pointer doubling, the one-program walk (Pallas; interpreted here) and that walk
+    deriving each hop's predecessor from the labels read back the same path as the XLA
+    walk, also truncated and (labels) under vmap over pairs; all zero costs (tight
+    predecessors that cycle) fall back to a fewest-hops path of cost 0."""
     rng = np.random.default_rng(7)
     offsets = ojax.grid_offsets(3, 26)
     for _ in range(4):
@@ -282,6 +291,17 @@ def test_doubling_and_kernel_extraction_equal_loop(max_len, extract):
         s, g = rng.integers(0, 3, 3), rng.integers(0, 3, 3)
         a = ojax.shortest_path(cost, offsets, s, g, max_len=max_len, extract="loop")
         b = ojax.shortest_path(cost, offsets, s, g, max_len=max_len, extract=extract)
+        for f in ("cost", "path", "length", "found", "truncated"):
+            np.testing.assert_array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f)))
+    if extract == "labels":
+        S, G = rng.integers(0, 3, (3, 3)), rng.integers(0, 3, (3, 3))
+
+        def batch(e):
+            return jax.vmap(
+                lambda s, g: ojax.shortest_path(cost, offsets, s, g, max_len=max_len, extract=e)
+            )(S, G)
+
+        a, b = batch("loop"), batch("labels")
         for f in ("cost", "path", "length", "found", "truncated"):
             np.testing.assert_array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f)))
     zero = np.zeros((8, 5, 6))

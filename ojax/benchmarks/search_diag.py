@@ -393,12 +393,14 @@ def tiled(argv) -> dict:
             section(nw + "_batch", lambda nw=nw, v=v, w=w: batches(nw, v, walk=w))
         if "flags27" in argv[4:] and name == batch_names[0]:  # unfused 27-flag layout
 
-            def flags27(name=name, v=v):
-                _tiled._UNFUSED_MASKS = False
+            def flags27(name=name, v=v):  # the other layout than the default's
+                default = _tiled._UNFUSED_MASKS
+                _tiled._UNFUSED_MASKS = not default
                 try:
-                    batches(name + suffix(walks[-1]) + "_flags27", v, walk=walks[-1])
+                    tag = "_bitmasks" if not default else "_flags27"
+                    batches(name + suffix(walks[-1]) + tag, v, walk=walks[-1])
                 finally:
-                    _tiled._UNFUSED_MASKS = True
+                    _tiled._UNFUSED_MASKS = default
 
             section(name + "_flags27_batch", flags27)
         for o in opt_names if name == batch_names[0] else []:  # the first pick only
