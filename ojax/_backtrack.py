@@ -74,30 +74,30 @@ def _backtrack_doubling(pred, off, start, goal, found, max_len):
     return hops, buf, reached & found
 
 
-def _backtrack_kernel(pred, off, start, goal, found, max_len, interpret=None):
-    """:func:`_backtrack` as one sequential walk inside a single Pallas program (Triton on
-    a GPU, the interpreter on the CPU): no host sync per hop, no pass over the grid.
+def _walk_in_kernel(pred_of, inputs, shape, start, goal, found, max_len, name, interpret):
+    """The bounded walk from the goal inside one Pallas program (Triton on a GPU, the
+    interpreter on the CPU), shared by :func:`_backtrack_kernel` and
+    :func:`_backtrack_labels`.
 
-    Flat indices: a tight predecessor is inside the grid (its candidate was finite), so
-    ``u - o_k`` needs no wrap check. Zero-cost ties can make the chain cycle; Brent's
-    cycle detection (a checkpoint renewed at powers of two) stops such a walk after at
-    most about twice its cycle's entry plus length, so that the fallback takes over early.
+    ``pred_of(refs, node) -> (k, predecessor)`` gives the move (-1: none) and the flat
+    predecessor of flat ``node`` from the kernel refs of ``inputs``. Zero-cost ties can make
+    the chain cycle; Brent's cycle detection (a checkpoint renewed at powers of two) stops
+    such a walk after at most about twice its cycle's entry plus length, so that the
+    fallback takes over early. Returns (hops, (max_len, ndim) buffer goal first, reached).
     """
     from jax.experimental import pallas as pl
 
     if interpret is None:
         interpret = jax.default_backend() == "cpu"
-    shape = pred.shape
-    N = pred.size
-    strides = np.cumprod((1,) + shape[:0:-1])[::-1].astype(np.int64)
-    off_flat = (off.astype(jnp.int32) @ jnp.asarray(strides, jnp.int32)).astype(jnp.int32)
+    N = int(np.prod(shape))
     flat = [
         jnp.ravel_multi_index(tuple(p), shape, mode="clip").astype(jnp.int32) for p in (start, goal)
     ]
     args = jnp.stack(flat + [jnp.asarray(found, jnp.int32)])
+    n = len(inputs)
 
-    def kernel(pred_ref, off_ref, arg_ref, buf_in, buf_ref, out_ref):
-        del buf_in  # aliased with buf_ref
+    def kernel(*refs):
+        arg_ref, buf_ref, out_ref = refs[n], refs[n + 2], refs[n + 3]  # n + 1: aliased buf
         start_f, goal_f, ok = arg_ref[0], arg_ref[1], arg_ref[2] != 0
 
         def cond(c):
@@ -106,8 +106,7 @@ def _backtrack_kernel(pred, off, start, goal, found, max_len, interpret=None):
 
         def body(c):
             node, steps, mark, power, lam, _ = c
-            k = pred_ref[node].astype(jnp.int32)
-            nxt = jnp.where(k < 0, node, node - off_ref[jnp.maximum(k, 0)])
+            k, nxt = pred_of(refs[:n], node)
             buf_ref[jnp.minimum(steps + 1, max_len)] = nxt
             renew = lam == power  # Brent: move the checkpoint, double the window
             mark = jnp.where(renew, node, mark)
@@ -133,13 +132,35 @@ def _backtrack_kernel(pred, off, start, goal, found, max_len, interpret=None):
             jax.ShapeDtypeStruct((max_len + 1,), jnp.int32),
             jax.ShapeDtypeStruct((2,), jnp.int32),
         ),
-        input_output_aliases={3: 0},
+        input_output_aliases={n + 1: 0},
         interpret=interpret,
-        name="ojax_backtrack",
+        name=name,
         **extra,
-    )(pred.reshape(-1), off_flat, args, buf0)
+    )(*inputs, args, buf0)
     coords = jnp.stack(jnp.unravel_index(buf[:max_len], shape), -1).astype(jnp.int32)
     return out[0], coords, out[1] != 0
+
+
+def _backtrack_kernel(pred, off, start, goal, found, max_len, interpret=None):
+    """:func:`_backtrack` as one sequential walk inside a single Pallas program (Triton on
+    a GPU, the interpreter on the CPU): no host sync per hop, no pass over the grid.
+
+    Flat indices: a tight predecessor is inside the grid (its candidate was finite), so
+    ``u - o_k`` needs no wrap check (the walk: :func:`_walk_in_kernel`).
+    """
+    shape = pred.shape
+    strides = np.cumprod((1,) + shape[:0:-1])[::-1].astype(np.int64)
+    off_flat = (off.astype(jnp.int32) @ jnp.asarray(strides, jnp.int32)).astype(jnp.int32)
+
+    def pred_of(refs, node):
+        pred_ref, off_ref = refs
+        k = pred_ref[node].astype(jnp.int32)
+        return k, jnp.where(k < 0, node, node - off_ref[jnp.maximum(k, 0)])
+
+    inputs = (pred.reshape(-1), off_flat)
+    return _walk_in_kernel(
+        pred_of, inputs, shape, start, goal, found, max_len, "ojax_backtrack", interpret
+    )
 
 
 def _backtrack_labels(d, cost, offsets, start, goal, found, max_len, interpret=None):
@@ -163,10 +184,6 @@ def _backtrack_labels(d, cost, offsets, start, goal, found, max_len, interpret=N
     Returns:
         (hops, (max_len, ndim) int32 buffer goal first, reached the start).
     """
-    from jax.experimental import pallas as pl
-
-    if interpret is None:
-        interpret = jax.default_backend() == "cpu"
     shape = d.shape
     ndim, N, K = len(shape), d.size, len(offsets)
     lanes = max(32, 1 << (K - 1).bit_length())
@@ -175,69 +192,26 @@ def _backtrack_labels(d, cost, offsets, start, goal, found, max_len, interpret=N
     off[:K] = np.asarray(offsets, np.int64).reshape(K, ndim)
     # per lane: the move's offset along each axis, then its flat offset and its cost base
     table = np.concatenate([off.T, [off @ strides], [np.minimum(np.arange(lanes), K - 1) * N]])
-    table = jnp.asarray(table, jnp.int32)
-    flat = [
-        jnp.ravel_multi_index(tuple(p), shape, mode="clip").astype(jnp.int32) for p in (start, goal)
-    ]
-    args = jnp.stack(flat + [jnp.asarray(found, jnp.int32)])
     inf = np.inf
 
-    def kernel(d_ref, c_ref, t_ref, arg_ref, buf_in, buf_ref, out_ref):
-        del buf_in  # aliased with buf_ref
-        start_f, goal_f, ok = arg_ref[0], arg_ref[1], arg_ref[2] != 0
+    def pred_of(refs, node):  # the tight predecessor's move (-1: none) and the predecessor
+        d_ref, c_ref, t_ref = refs
         lane = lax.broadcasted_iota(jnp.int32, (lanes,), 0)
         o_flat, base = t_ref[ndim, :], t_ref[ndim + 1, :]
+        inside = lane < K
+        for a in range(ndim):  # the source's coordinate along axis a inside the grid
+            u = (node // int(strides[a])) % shape[a] - t_ref[a, :]
+            inside = inside & (u >= 0) & (u < shape[a])
+        src = jnp.where(inside, node - o_flat, node)
+        c = c_ref[base + src]
+        cand = jnp.where(inside & (c == c), d_ref[src] + c, jnp.asarray(inf, c.dtype))
+        best = jnp.min(cand)
+        k = jnp.min(jnp.where(cand == best, lane, lanes))
+        k = jnp.where(best < inf, k, -1)
+        step = jnp.sum(jnp.where(lane == k, o_flat, 0), dtype=jnp.int32)
+        return k.astype(jnp.int32), node - step
 
-        def pred(node):  # the tight predecessor's move (-1: none) and the predecessor
-            inside = lane < K
-            for a in range(ndim):  # the source's coordinate along axis a inside the grid
-                u = (node // int(strides[a])) % shape[a] - t_ref[a, :]
-                inside = inside & (u >= 0) & (u < shape[a])
-            src = jnp.where(inside, node - o_flat, node)
-            c = c_ref[base + src]
-            cand = jnp.where(inside & (c == c), d_ref[src] + c, jnp.asarray(inf, c.dtype))
-            best = jnp.min(cand)
-            k = jnp.min(jnp.where(cand == best, lane, lanes))
-            k = jnp.where(best < inf, k, -1)
-            step = jnp.sum(jnp.where(lane == k, o_flat, 0), dtype=jnp.int32)
-            return k.astype(jnp.int32), node - step
-
-        def cond(c):
-            node, steps, _, _, _, cyc = c
-            return ok & (node != start_f) & (steps < N) & ~cyc
-
-        def body(c):
-            node, steps, mark, power, lam, _ = c
-            k, nxt = pred(node)
-            buf_ref[jnp.minimum(steps + 1, max_len)] = nxt
-            renew = lam == power  # Brent: move the checkpoint, double the window
-            mark = jnp.where(renew, node, mark)
-            power = jnp.where(renew, power * 2, power)
-            lam = jnp.where(renew, 1, lam + 1)
-            return nxt, steps + 1, mark, power, lam, (nxt == mark) | (k < 0)
-
-        one, zero = jnp.int32(1), jnp.int32(0)
-        c0 = (goal_f, zero, jnp.int32(-1), one, one, jnp.bool_(False))
-        node, steps, *_ = lax.while_loop(cond, body, c0)
-        out_ref[0] = steps
-        out_ref[1] = (ok & (node == start_f)).astype(jnp.int32)
-
-    extra = {}
-    if not interpret:
-        from jax.experimental.pallas import triton as plt
-
-        extra["compiler_params"] = plt.CompilerParams(num_warps=1, num_stages=1)
-    buf0 = jnp.broadcast_to(flat[1], (max_len + 1,))
-    buf, out = pl.pallas_call(
-        kernel,
-        out_shape=(
-            jax.ShapeDtypeStruct((max_len + 1,), jnp.int32),
-            jax.ShapeDtypeStruct((2,), jnp.int32),
-        ),
-        input_output_aliases={4: 0},
-        interpret=interpret,
-        name="ojax_backtrack_labels",
-        **extra,
-    )(d.reshape(-1), cost.reshape(-1), table, args, buf0)
-    coords = jnp.stack(jnp.unravel_index(buf[:max_len], shape), -1).astype(jnp.int32)
-    return out[0], coords, out[1] != 0
+    inputs = (d.reshape(-1), cost.reshape(-1), jnp.asarray(table, jnp.int32))
+    return _walk_in_kernel(
+        pred_of, inputs, shape, start, goal, found, max_len, "ojax_backtrack_labels", interpret
+    )

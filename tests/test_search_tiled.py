@@ -21,7 +21,7 @@ from test_search_blocks import random_cost_batch
 
 import ojax
 from ojax import _tiled
-from ojax._backtrack import _backtrack_kernel
+from ojax._backtrack import _backtrack_kernel, _backtrack_labels
 
 ON_GPU = jax.default_backend() == "gpu"
 SIDES = list(itertools.product((-1, 0, 1), repeat=3))
@@ -195,9 +195,10 @@ def test_tiled_bad_input_raises(kwargs, field):
 
 
 @pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
-def test_kernel_lowers_to_triton_for_cuda(dtype):
+def test_kernel_lowers_to_triton_for_cuda(dtype, monkeypatch):
     """The compiled (not interpreted) kernel lowers to Triton for a CUDA GPU, from this
-    machine: one problem, and 3 pairs sharing the costs with a heuristic per member."""
+    machine: one problem, and 3 pairs sharing the costs with a heuristic per member (also
+    with unfused bit masks), the kernel variants and both path walks."""
     n = 10
     offsets = tuple(tuple(int(v) for v in o) for o in ojax.grid_offsets(3, 26))
     c = jnp.ones((26, n, n, n), dtype)
@@ -244,6 +245,17 @@ def test_kernel_lowers_to_triton_for_cuda(dtype):
     walk = functools.partial(_backtrack_kernel, max_len=50, interpret=False)
     pred, off = jnp.zeros((n,) * 3, jnp.int8), jnp.asarray(offsets, jnp.int32)
     assert "ojax_backtrack" in cuda_text(walk, pred, off, z, z + 5, True)
+    # the walk that finds each hop's predecessor from the labels and the costs
+    labels = jnp.zeros((n,) * 3, dtype)
+
+    def walk_labels(d, c, s, g):
+        return _backtrack_labels(d, c, offsets, s, g, True, 50, interpret=False)
+
+    assert "ojax_backtrack_labels" in cuda_text(walk_labels, labels, c, z, z + 5)
+    # unfused rounds writing one flag bit mask per tile into a zeroed buffer
+    monkeypatch.setattr(_tiled, "_UNFUSED_MASKS", True)
+    text = cuda_text(pairs, c, S3, S3 + 1, jnp.zeros((3, n, n, n), dtype))
+    assert "ojax_relax_tiles" in text
 
 
 def _variant_cases():
