@@ -1,5 +1,6 @@
 """Input checks of :func:`ojax.shortest_path` that need values: small jitted reductions on
-the device, read back together after the search is dispatched."""
+the device, in one executable dispatched before the search, whose flags are read back
+together after it."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ __all__ = [
     "_concrete",
     "_out_of_grid",
     "_outside",
+    "_check_flags",
+    "_flag",
 ]
 
 
@@ -51,3 +54,19 @@ def _concrete(x) -> np.ndarray | None:
         return np.asarray(x)
     except Exception:  # noqa: BLE001 - any non-materialisable value is "traced"
         return None
+
+
+def _flag(kind, x) -> jax.Array:
+    """One input check of the public call, as a device bool: ``"cost"`` (negative or NaN),
+    ``"nan"`` (a NaN heuristic) or ``("outside", grid shape)`` (a grid point)."""
+    if kind == "cost":
+        return _any_negative_or_nan(x)
+    if kind == "nan":
+        return _any_nan(x)
+    return _outside(x, kind[1])  # ("outside", grid shape)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _check_flags(kinds, operands):
+    """The public call's input checks in one executable: (len(kinds),) bool flags."""
+    return jnp.stack([_flag(k, x) for k, x in zip(kinds, operands, strict=True)])

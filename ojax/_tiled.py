@@ -79,7 +79,7 @@ def tiled_options(engine) -> dict:
     batch_worklist, batch_programs, masked])``. The ``batch_*`` entries are not arguments of
     :func:`relax_tiled` (pop them): batches run in fused rounds (``batch_fused``), or
     unfused with a list of active items on ``batch_programs`` programs
-    (``batch_worklist``), or else unfused (see :func:`ojax.search._fixed_point`)."""
+    (``batch_worklist``), or else unfused (see :func:`ojax._engines._fixed_point`)."""
     if len(engine) - 1 > len(_OPTIONS):
         raise ValueError(f"a tiled engine tuple has at most {len(_OPTIONS) + 1} entries")
     return dict(zip(_OPTIONS, engine[1:], strict=False))
