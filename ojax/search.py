@@ -370,8 +370,9 @@ def shortest_path(
             per hop; interpreted on the CPU), ``"labels"`` (that walk finding each
             hop's tight predecessor from the labels and the costs: no pass over the
             grid for predecessors; needs K * prod(grid_shape) < 2**31) or ``"auto"``
-            (loop on CPU, labels elsewhere: 64 vmapped 100^3 searches 4-14 ms faster
-            than with doubling on an H200, one search within noise).
+            (loop on CPU, labels elsewhere: 64 vmapped 100^3 searches about 4 ms
+            faster than with doubling on an H200, 26.9 against 30.9 ms for pairs and
+            27.6 against 32.2 ms for cost arrays; one search within noise).
 
     Returns:
         :class:`ShortestPath` (``cost``, ``path``, ``length``, ``found``, ...).
