@@ -17,6 +17,7 @@ __all__ = [
     "_concrete",
     "_out_of_grid",
     "_outside",
+    "_outside_host",
     "_check_flags",
     "_flag",
 ]
@@ -37,6 +38,12 @@ def _any_nan(h):
 @functools.partial(jax.jit, static_argnums=1)
 def _outside(p, shape):
     return jnp.any((p < 0) | (p >= jnp.asarray(shape)))
+
+
+def _outside_host(p: np.ndarray, shape) -> bool:
+    """Whether a host grid point lies outside ``[0, shape)`` (the host twin of
+    :func:`_outside`)."""
+    return bool(np.any(p < 0) or np.any(p >= np.asarray(shape)))
 
 
 _NEGATIVE_COST = "edge_cost must be >= 0 or inf (valid range [0, inf]); got negative/NaN"

@@ -124,6 +124,14 @@ def _no_nan(x: Array) -> Array:
     return jnp.where(jnp.isnan(x), jnp.asarray(jnp.inf, x.dtype), x)
 
 
+def _tight_predecessors(D: Array, cost_p: Array, shape, offsets) -> Array:
+    """(B, *Dshape) padded labels, (B or 1, K, *Dshape) padded costs -> (B, *shape) int8
+    first move k minimizing ``D[v - o_k] + cost_k[v - o_k]`` (-1 where all are inf)."""
+    wins = [(slice(None),) + w for w in _windows(offsets, (1, 1, 1), shape)]
+    cands = (D[w] + cost_p[:, k][w] for k, w in enumerate(wins))
+    return _first_argmin(cands, (D.shape[0],) + tuple(shape), D.dtype, len(offsets))
+
+
 def _round_kernel(
     offsets, ts, shape, local, has_h, barrier, B, h_per_member=False, *, reload=False,
     grid_members=False, fused=False, own_costs=False, cg=False, packed=False, nt=None,
@@ -380,6 +388,7 @@ def relax_tiled(
     if worklist and fused:
         raise ValueError("worklist rounds are unfused: pass fused=False")
     bitmasks = _UNFUSED_MASKS and not (fused or worklist)
+    zeroed = worklist or bitmasks  # flag masks into a zeroed buffer (as in _round_kernel)
     grid_members = (grid_members or fused or own_costs) and B > 1 and not worklist
     valid_start = jnp.broadcast_to(jnp.asarray(valid_start), (B,))
     ts, nt, Dshape = tile_geometry(shape, tile)
@@ -426,7 +435,7 @@ def relax_tiled(
             jax.ShapeDtypeStruct((B,), jnp.int32),
         )
         aliases = {d_index: 0, d_index + 1: 1, d_index + 2: 2}
-    elif worklist or bitmasks:  # flag words, aliased to a zeroed input
+    elif zeroed:  # flag words, aliased to a zeroed input
         out_shape = (labels_out, jax.ShapeDtypeStruct(Fshape, jnp.int32))
         aliases = {d_index: 0, d_index + 1: 1}
     else:
@@ -462,15 +471,14 @@ def relax_tiled(
         no_any = jnp.zeros((1, 1, 1), jnp.int32)  # per-program activity: not read
 
         def one_round(D, act):  # -> labels, next activity
-            if worklist:  # the active items, flag masks into a zeroed buffer
-                count, work = _work_list(act)
-                D, Fw = call(count, work, *consts, D, jnp.zeros(Fshape, jnp.int32))
+            if worklist:  # the active items
+                flags_in = _work_list(act)
+            else:  # per tile (and per member)
+                flags_in = (no_any if grid_members or B == 1 else jnp.max(act, axis=0), act)
+            if zeroed:  # flag masks into a zeroed buffer
+                D, Fw = call(*flags_in, *consts, D, jnp.zeros(Fshape, jnp.int32))
                 return D, _spread_masks(Fw, nt)
-            any_act = no_any if grid_members or B == 1 else jnp.max(act, axis=0)
-            if bitmasks:
-                D, Fw = call(any_act, act, *consts, D, jnp.zeros(Fshape, jnp.int32))
-                return D, _spread_masks(Fw, nt)
-            D, F = call(any_act, act, *consts, D)
+            D, F = call(*flags_in, *consts, D)
             return D, _spread(F)
 
         def body(state):
@@ -484,9 +492,7 @@ def relax_tiled(
             return jnp.any(state[1] != 0) & jnp.all(state[2] < cap)
 
         D, _, rounds = lax.while_loop(cond, body, (D0, act0, jnp.zeros(B, jnp.int32)))
-    wins = [(slice(None),) + w for w in _windows(offsets, (1, 1, 1), shape)]
-    cands = (D[w] + cost_p[:, k][w] for k, w in enumerate(wins))
-    pred = _first_argmin(cands, (B,) + tuple(shape), dtype, len(offsets))
+    pred = _tight_predecessors(D, cost_p, shape, offsets)
     labels = D[(slice(None),) + tuple(slice(1, 1 + n) for n in shape)]
     if not batched:
         return labels[0], rounds[0], pred[0]

@@ -69,10 +69,10 @@ from ojax._inputs import (
     _NEGATIVE_COST,
     _check_flags,
     _concrete,
-    _flag,
     _out_of_grid,
+    _outside_host,
 )
-from ojax._tiled import supports_tiled
+from ojax._tiled import _no_nan, supports_tiled
 from ojax.design import Array
 
 __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
@@ -181,16 +181,22 @@ def _shortest_path_jit(
     start_flat = jnp.ravel_multi_index(tuple(start), shape, mode="clip")
     # NaN costs (only possible under jit) are no edge; negative ones are rejected eagerly.
     # The tiled engine replaces them where it reads the costs (no cleaned copy of the
-    # costs in memory: for 64 cost arrays of 100^3 cells that copy is 13 GB of traffic).
-    raw_cost = edge_cost
-    edge_cost = jnp.where(jnp.isnan(edge_cost), jnp.inf, edge_cost)
+    # costs in memory: for 64 cost arrays of 100^3 cells that copy is 13 GB of traffic);
+    # the other engines get a cleaned copy.
     tiled = engine[0] == "tiled"
     h = jnp.where(jnp.isnan(h), jnp.inf, h.astype(dtype))
     d0 = jnp.full(N, jnp.inf, dtype).at[start_flat].set(jnp.where(inside, 0.0, jnp.inf))
     d0 = d0.reshape(shape)
 
     d, rounds, pred = _fixed_point(
-        raw_cost if tiled else edge_cost, h, d0, goal, offsets, inner, start=start, engine=engine
+        edge_cost if tiled else _no_nan(edge_cost),
+        h,
+        d0,
+        goal,
+        offsets,
+        inner,
+        start=start,
+        engine=engine,
     )
     cost = d.reshape(-1)[goal_flat]
     found = jnp.isfinite(cost) & inside
@@ -204,7 +210,7 @@ def _shortest_path_jit(
     walks = {"loop": _backtrack, "doubling": _backtrack_doubling, "kernel": _backtrack_kernel}
     backtrack = walks.get(extract, _backtrack_kernel)  # "labels": the kernel walk in redo
     if extract == "labels":  # no predecessor array (XLA drops the engine's)
-        hops, buf, reached = _backtrack_labels(d, raw_cost, offsets, start, goal, found, max_len)
+        hops, buf, reached = _backtrack_labels(d, edge_cost, offsets, start, goal, found, max_len)
     else:
         hops, buf, reached = backtrack(pred, off, start, goal, found, max_len)
 
@@ -213,14 +219,14 @@ def _shortest_path_jit(
         # hoists this loop-invariant work out of the loop and runs it even for 0 iterations.
         d, _, _, _, r = state
         # the cleaned costs depend on r, so that XLA keeps them in this (rare) loop body
-        edge_cost = jnp.where(jnp.isnan(raw_cost) | (r < 0), jnp.inf, raw_cost)
+        clean = jnp.where(jnp.isnan(edge_cost) | (r < 0), jnp.inf, edge_cost)
         # tight edge u -> v = u + o: d[v] >= fl(d[u] + cost), evaluated at the destination v
-        tight = [d >= _shift(d + edge_cost[k], o, jnp.inf) for k, o in enumerate(offsets)]
+        tight = [d >= _shift(d + clean[k], o, jnp.inf) for k, o in enumerate(offsets)]
         # unit cost on tight edges u -> u + o (written at the source u)
         unit = jnp.stack(
             [_shift(t, tuple(-v for v in o), False) for t, o in zip(tight, offsets, strict=True)]
         )
-        unit = jnp.where(unit & jnp.isfinite(edge_cost), jnp.asarray(1, dtype), jnp.inf)
+        unit = jnp.where(unit & jnp.isfinite(clean), jnp.asarray(1, dtype), jnp.inf)
         _, r2, hop_pred = _fixed_point(
             unit, jnp.zeros((), dtype), d0, goal, offsets, inner, boxes=False
         )
@@ -295,8 +301,7 @@ _CHECKS_FIRST = True
 def _solve_checked(edge_cost, start, goal, h, static, kinds, operands):
     """:data:`_solve` and the public call's input checks in one executable (one dispatch,
     one read-back): (result, (len(kinds),) bool flags)."""
-    res = _shortest_path_vjp(edge_cost, start, goal, h, static)
-    return res, jnp.stack([_flag(k, x) for k, x in zip(kinds, operands, strict=True)])
+    return _shortest_path_vjp(edge_cost, start, goal, h, static), _check_flags(kinds, operands)
 
 
 @functools.partial(jax.jit, static_argnums=(0, 1))
@@ -402,10 +407,10 @@ def shortest_path(
             f" got {offs_np.dtype} {offs_np.shape}"
         )
     # Checks of device values run on the device (no copy of the costs to the host), in
-    # the search's own executable, and are read back in one transfer: on an H200 each
-    # eager dispatch cost 0.2-0.9 ms and each read-back 0.5 ms (the public call had
-    # 1.3-1.9 ms of fixed overhead with separate checks, 13 Dec 2026). Host values are
-    # checked at once.
+    # one executable dispatched before the search, and are read back in one transfer that
+    # overlaps the search (see _CHECKS_FIRST): on an H200 each eager dispatch cost
+    # 0.2-0.9 ms and each read-back 0.5-1.1 ms (the public call had 1.3-1.9 ms of fixed
+    # overhead with separate checks, 13 Dec 2026). Host values are checked at once.
     checks = []  # (static kind, device operand, message maker)
     if not isinstance(edge_cost, jax.core.Tracer):
         checks.append(("cost", edge_cost, lambda: _NEGATIVE_COST))
@@ -422,7 +427,7 @@ def shortest_path(
         p_np = np.asarray(p)
         if p_np.shape != (ndim,) or not np.issubdtype(p_np.dtype, np.integer):
             raise ValueError(f"{name} must be an int array of shape ({ndim},), got {p_np!r}")
-        if np.any(p_np < 0) or np.any(p_np >= np.asarray(shape)):
+        if _outside_host(p_np, shape):
             raise ValueError(_out_of_grid(name, p_np, shape)())
     if extract not in ("auto", "loop", "doubling", "kernel", "labels"):
         raise ValueError(
@@ -515,9 +520,9 @@ def shortest_path(
                     raise ValueError(message())
         else:  # under an outer trace: concrete grid points are read on the host, once
             for kind, p, message in checks:  # (a closed-over constant's cost is not)
-                if kind[0] == "outside" and _concrete(p) is not None:
-                    if np.any(_concrete(p) < 0) or np.any(_concrete(p) >= np.asarray(shape)):
-                        raise ValueError(message())
+                p_np = _concrete(p) if kind[0] == "outside" else None
+                if p_np is not None and _outside_host(p_np, shape):
+                    raise ValueError(message())
     if ndim == 1:
         res = res._replace(path=res.path[:, :1])
     return res

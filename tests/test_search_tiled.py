@@ -345,8 +345,9 @@ def test_unfused_bit_masks_equal_flag_arrays(grid_members, variant_reference, mo
             monkeypatch.setattr(_tiled, "_UNFUSED_MASKS", masks)
             runs.append(_relax_variant(offsets, c, S, G, ok, grid_members=grid_members)[:2])
         (d1, r1), (d0, r0) = runs
-        if ON_GPU:
-            g = (slice(None),) * (np.ndim(S) - 1) + tuple(np.reshape(G, (-1, 3)).T)
+        if ON_GPU:  # each member's label at its own goal
+            at = tuple(np.reshape(G, (-1, 3)).T)
+            g = ((np.arange(len(S)),) if np.ndim(S) == 2 else ()) + at
             np.testing.assert_array_equal(np.asarray(d1)[g], np.asarray(d0)[g])
         else:
             np.testing.assert_array_equal(np.asarray(d1), np.asarray(d0))

@@ -22,7 +22,7 @@ import numpy as np
 
 import ojax  # noqa: E402
 from ojax import search  # noqa: E402
-from ojax._dense import _first_argmin, _windows  # noqa: E402
+from ojax._inputs import _check_flags  # noqa: E402
 from ojax.benchmarks import search as bs  # noqa: E402
 
 
@@ -127,7 +127,7 @@ def main(argv) -> dict:
     out["api_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g))
     out["api_L4n_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g, max_len=4 * n))
     out["api_octile_ms"] = T(lambda: ojax.shortest_path(c, offs, s, g, bs.octile))
-    out["check_ms"] = T(lambda: search._any_negative_or_nan(c))
+    out["check_ms"] = T(lambda: _check_flags(("cost",), (c,)))
     print(json.dumps(out, indent=1))
     save(out)
     return out
@@ -315,12 +315,7 @@ def tiled(argv) -> dict:
         out[name + "_pad_ms"] = T(lambda: pad(c))
         cp = pad(c)
         Dp = _tiled._pad(relax(c, jnp.int32(N + 1))[0][None], (n,) * 3, ts, nt, jnp.inf)
-        wins = [(slice(None),) + w for w in _windows(st, (1, 1, 1), (n,) * 3)]
-        pred = jax.jit(
-            lambda D, cp: _first_argmin(
-                (D[w] + cp[:, k][w] for k, w in enumerate(wins)), (1,) + (n,) * 3, D.dtype, len(st)
-            )
-        )
+        pred = jax.jit(lambda D, cp: _tiled._tight_predecessors(D, cp, (n,) * 3, st))
         out[name + "_pred_ms"] = T(lambda: pred(Dp, cp))
         init = jax.jit(
             lambda: jnp.full((1,) + Dp.shape[1:], jnp.inf, jnp.float32).at[0, 1, 1, 1].set(0)
@@ -346,7 +341,7 @@ def tiled(argv) -> dict:
 
     if api:  # the public call with its default engine
         section("api", api_modes)
-    section("check", lambda: out.update(check_ms=T(lambda: search._any_negative_or_nan(c))))
+    section("check", lambda: out.update(check_ms=T(lambda: _check_flags(("cost",), (c,)))))
 
     rng = np.random.default_rng(4)
     S = jnp.asarray(rng.integers(0, n, (64, 3)), jnp.int32)
@@ -438,12 +433,9 @@ def api_parts(argv) -> dict:
             print(m, rows, {k: v for k, v in out.items() if k.startswith(f"n{m}")}, flush=True)
             save_json_atomic(argv[1], out)
 
-        def checks():  # the public call's value checks and their one read-back
-            flags = jnp.stack(
-                [search._any_negative_or_nan(c), search._outside(s, (m,) * 3),
-                 search._outside(g, (m,) * 3)]
-            )  # fmt: skip
-            return np.asarray(flags)
+        def checks():  # the public call's value checks (one executable) and its read-back
+            grid = ("outside", (m,) * 3)
+            return np.asarray(_check_flags(("cost", grid, grid), (c, s, g)))
 
         out[f"n{m}_checks_ms"] = T(checks)
         out[f"n{m}_zeros_ms"] = T(lambda: jnp.zeros((), jnp.float32))
