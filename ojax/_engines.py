@@ -15,6 +15,11 @@ from ojax._tiled import relax_tiled, tiled_options
 
 __all__ = ["_fixed_point"]
 
+# Rounds per host synchronisation of unfused (batched) tiled rounds. Each loop trip of a
+# while loop costs a device-to-host copy of its predicate: about 42 us on an H100 (a loop of
+# 14 trivial trips took 0.74 ms against 0.15 ms for one trivial executable, same run).
+_BATCH_UNROLL = 2
+
 
 def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None, engine=None):
     """Relax until no label that can still improve the goal changes (<= N + 1 rounds).
@@ -94,7 +99,7 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
             # per host sync, as here). Cost arrays go on a work list of the active (tile,
             # member) items: 42.8 against 47.2 ms with one program per tile and member on
             # another H100; pairs keep the member loop there (30.9 against 33.1 ms).
-            kw = tiled_kw if batch_fused else {**tiled_kw, "fused": False, "unroll": 2}
+            kw = tiled_kw if batch_fused else {**tiled_kw, "fused": False, "unroll": _BATCH_UNROLL}
             worklist = c_b if batch_worklist is None else batch_worklist
             if worklist and not batch_fused:
                 kw.update(worklist=True, programs=batch_programs)

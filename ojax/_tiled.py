@@ -111,12 +111,13 @@ def _pad(x: Array, shape, ts, nt, fill) -> Array:
     return jnp.pad(x, widths, constant_values=fill)
 
 
-# True: unfused rounds write each tile's side flags as one bit mask into a zeroed buffer
-# (idle tiles and members write nothing), as work-list rounds do. False (the default, the
-# layout every GPU timing of the member loop used): 27 int32 flags per tile and member,
-# zeros included. Tested equal in the interpreter; not yet timed on a GPU
-# (``search_diag ... flags27`` compares the two).
-_UNFUSED_MASKS = False
+# True (the default since the sixth session): unfused rounds write each tile's side flags
+# as one bit mask into a zeroed buffer (idle tiles and members write nothing), as work-list
+# rounds do. False: 27 int32 flags per tile and member, zeros included (18 MB per round for
+# 64 members of a 100^3 grid). Tested equal in the interpreter; on an H100, 64 pairs took
+# 27.29 ms against 27.30 ms with the 27 flags (same run: equal within noise, less written).
+# ``search_diag ... flags27`` compares the two.
+_UNFUSED_MASKS = True
 
 
 def _no_nan(x: Array) -> Array:

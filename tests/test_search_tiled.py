@@ -216,9 +216,11 @@ def test_kernel_lowers_to_triton_for_cuda(dtype, monkeypatch):
 
     z = jnp.zeros(3, jnp.int32)
     S3 = jnp.zeros((3, 3), jnp.int32)
-    for f, args in ((one, (c, z, z + 5)), (pairs, (c, S3, S3 + 1, jnp.zeros((3, n, n, n), dtype)))):
+    pair_args = (c, S3, S3 + 1, jnp.zeros((3, n, n, n), dtype))
+    for f, args in ((one, (c, z, z + 5)), (pairs, pair_args)):
         text = cuda_text(f, *args)
         assert "xla.gpu.triton" in text and "ojax_relax_tiles" in text
+    pairs_text = text  # the default unfused flag layout
     h0 = jnp.zeros((), dtype)
     grid = ((n,) * 3, offsets)
     # the fused round (its own activity, atomics)
@@ -252,10 +254,12 @@ def test_kernel_lowers_to_triton_for_cuda(dtype, monkeypatch):
         return _backtrack_labels(d, c, offsets, s, g, True, 50, interpret=False)
 
     assert "ojax_backtrack_labels" in cuda_text(walk_labels, labels, c, z, z + 5)
-    # unfused rounds writing one flag bit mask per tile into a zeroed buffer
-    monkeypatch.setattr(_tiled, "_UNFUSED_MASKS", True)
-    text = cuda_text(pairs, c, S3, S3 + 1, jnp.zeros((3, n, n, n), dtype))
-    assert "ojax_relax_tiles" in text
+    # unfused rounds in the other flag layout than the default (27 int32 flags per tile
+    # and member, or one bit mask per tile into a zeroed buffer)
+    monkeypatch.setattr(_tiled, "_UNFUSED_MASKS", not _tiled._UNFUSED_MASKS)
+    jax.clear_caches()  # the flag is read at trace time: drop the cached trace of `pairs`
+    text = cuda_text(pairs, *pair_args)
+    assert "ojax_relax_tiles" in text and text != pairs_text
 
 
 def _variant_cases():

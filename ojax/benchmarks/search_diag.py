@@ -19,6 +19,7 @@ import time
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax import lax
 
 import ojax  # noqa: E402
 from ojax import search  # noqa: E402
@@ -185,7 +186,12 @@ TILED_VARIANTS = {
     "wl2048": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 2048),
     "wl4096": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 4096),
     "nowl": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, False),
+    # the public call's engine on a GPU (tile and local sweeps are shortest_path's defaults)
+    "public": ((2, 8, 32), 4) + search._TILED_DEFAULTS,
+    "public_u12": ((2, 8, 32), 4, 12) + search._TILED_DEFAULTS[1:],  # rounds per host sync
+    "public_u16": ((2, 8, 32), 4, 16) + search._TILED_DEFAULTS[1:],
     "masked": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, None, 1024, True),
+    "masked_u8": ((2, 8, 32), 4, 8, 4, False, False, True, False, True, False, None, 1024, True),
     "masked_wl": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 1024, True),
     "masked_u8_wl": ((2, 8, 32), 4, 8, 4, False, False, True, False, True, False, True, 1024, True),
     "wl1024_4x8x32": ((4, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 1024),
@@ -212,13 +218,15 @@ def tiled(argv) -> dict:
     Flags among the names: ``noreadback``, ``nobatch`` (skip those sections), ``profile``
     (the first named variant's relaxation timed against a cap on its rounds: the cost of
     each group of rounds), ``variants=a,b`` (the single-search variants to time)."""
-    from ojax import _tiled
+    from ojax import _engines, _tiled
     from ojax.chunkstore import save_json_atomic
 
     t_end = time.time() + (float(argv[3]) if len(argv) > 3 else 400)
     flags = ("noreadback", "profile", "nobatch", "flags27", "batchwalks")
     opt_names = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("copts=")]
     opt_names = opt_names[0] if opt_names else []  # each variant also with these options
+    batch_unrolls = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("bu=")]
+    batch_unrolls = [int(u) for u in batch_unrolls[0]] if batch_unrolls else []
     walks = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("walks=")]
     walks = walks[0] if walks else ["doubling"]  # path read-backs (suffix but doubling)
     picks = [a for a in argv[4:] if "=" not in a and a not in flags]
@@ -335,9 +343,20 @@ def tiled(argv) -> dict:
         search._CHECKS_FIRST = True
         jitted = jax.jit(lambda c, s, g: ojax.shortest_path(c, offs, s, g))
         out["api_jitted_ms"] = T(lambda: jitted(c, s, g))
+        astar = jax.jit(lambda c, s, g: ojax.shortest_path(c, offs, s, g, bs.octile))
+        out["api_jitted_astar_ms"] = T(lambda: astar(c, s, g))  # A*: the octile heuristic
+        out["api_jitted_astar_rounds"] = int(astar(c, s, g).rounds)
         small = jnp.ones(3)
         out["read_small_ms"] = T(lambda: np.asarray(small + 1))  # one tiny op and its D2H
         out["ready_ms"] = T(lambda: small)  # block_until_ready on a ready array
+        # the floor of any executable here: one tiny jitted op, and a while loop of 14
+        # trips (a search's host syncs: 53 rounds, 4 per sync) of tiny steps
+        tiny = jax.jit(lambda x: x + 1)
+        out["floor_jit_ms"] = T(lambda: tiny(small))
+        loop = jax.jit(
+            lambda x: lax.while_loop(lambda v: v[0] < 14, lambda v: v + 1, x)
+        )  # fmt: skip
+        out["floor_while14_ms"] = T(lambda: loop(jnp.zeros(3)))
 
     if api:  # the public call with its default engine
         section("api", api_modes)
@@ -351,8 +370,9 @@ def tiled(argv) -> dict:
     cs = jax.block_until_ready(lengths * u)
     del u
 
-    # one at a time: the default single-search engine (the public call's on a GPU), jitted
-    base_static = (st, L, 8, "doubling", _engine(TILED_VARIANTS["default"]))
+    # one at a time: the default single-search engine (the public call's on a GPU), jitted,
+    # with the batches' walk (the last named; "labels" is the public default on a GPU)
+    base_static = (st, L, 8, walks[-1], _engine(TILED_VARIANTS["public"]))
     one = jax.jit(lambda c, s, g: search._solve(c, s, g, h0, base_static))
     base = {}
 
@@ -391,13 +411,29 @@ def tiled(argv) -> dict:
             def flags27(name=name, v=v):  # the other layout than the default's
                 default = _tiled._UNFUSED_MASKS
                 _tiled._UNFUSED_MASKS = not default
+                jax.clear_caches()  # read at trace time: the cached traces have the default
                 try:
                     tag = "_bitmasks" if not default else "_flags27"
                     batches(name + suffix(walks[-1]) + tag, v, walk=walks[-1])
                 finally:
                     _tiled._UNFUSED_MASKS = default
+                    jax.clear_caches()
 
             section(name + "_flags27_batch", flags27)
+        for u in batch_unrolls if name == batch_names[0] else []:  # rounds per host sync
+            nw = name + suffix(walks[-1]) + f"_bu{u}"
+
+            def unrolled(nw=nw, v=v, u=u):
+                default = _engines._BATCH_UNROLL
+                _engines._BATCH_UNROLL = u
+                jax.clear_caches()  # read at trace time: the cached traces have the default
+                try:
+                    batches(nw, v, walk=walks[-1])
+                finally:
+                    _engines._BATCH_UNROLL = default
+                    jax.clear_caches()
+
+            section(nw + "_batch", unrolled)
         for o in opt_names if name == batch_names[0] else []:  # the first pick only
             nw = name + suffix(walks[-1])
             section(
