@@ -78,9 +78,9 @@ from ojax.design import Array
 __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
 
 # tiled engine defaults after (tile, local): unroll 8 (rounds per host sync; on an H100 one
-# 100^3 search took 1.99 ms against 2.31 ms with 4, same run), 4 warps, no reload, no grid_members,
-# fused, no cg, packed, batch_fused off, batch_worklist None (cost arrays only), 1024
-# programs, masked (cost windows gathered from the unpadded costs)
+# 100^3 search took 1.99 ms against 2.31 ms with 4, same run), 4 warps, no reload, no
+# grid_members, fused, no cg, packed, batch_fused off, batch_worklist None (cost arrays
+# only), 1024 programs, masked (cost windows gathered from the unpadded costs)
 _TILED_DEFAULTS = (8, 4, False, False, True, False, True, False, None, 1024, True)
 
 
@@ -363,10 +363,11 @@ def shortest_path(
         tile: cells per axis of a tile (static, ``engine="tiled"``; powers of two,
             default (2, 8, 32), the fastest measured on an H100 and an H200). The
             tiled engine runs one search in fused rounds (each tile program reads the
-            previous round's side flags itself: one kernel launch per round, 4 rounds
+            previous round's side flags itself: one kernel launch per round, 8 rounds
             per host synchronisation) and a batch in unfused rounds (pairs: a member
             loop in each tile's program; cost arrays: a work list of the active (tile,
-            member) items on 1 024 programs), the faster layouts measured on an H100.
+            member) items on 1 024 programs; 2 rounds per synchronisation), the faster
+            layouts measured on an H100.
         local: Gauss-Seidel sweeps of an active tile per round (static,
             ``engine="tiled"``; default 4).
         extract: path read-back (static): ``"loop"`` (a sequential walk, 8 hops per
