@@ -11,14 +11,9 @@ from jax import lax
 
 from ojax._blocks import pad_grid, relax_blocks
 from ojax._dense import _incoming, _relax
-from ojax._tiled import relax_tiled, tiled_options
+from ojax._tiled import _OPTION_DEFAULTS, _OPTIONS, relax_tiled, tiled_options
 
 __all__ = ["_fixed_point"]
-
-# Rounds per host synchronisation of unfused (batched) tiled rounds. Each loop trip of a
-# while loop costs a device-to-host copy of its predicate: about 42 us on an H100 (a loop of
-# 14 trivial trips took 0.74 ms against 0.15 ms for one trivial executable, same run).
-_BATCH_UNROLL = 2
 
 
 def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None, engine=None):
@@ -45,9 +40,14 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     blocks = engine is not None and engine[0] == "blocks"
     tiled = engine is not None and engine[0] == "tiled"
     tiled_kw = tiled_options(engine) if tiled else {}
-    batch_fused = tiled_kw.pop("batch_fused", False)  # batches run unfused unless asked
-    batch_worklist = tiled_kw.pop("batch_worklist", None)  # None: for cost arrays only
-    batch_programs = tiled_kw.pop("batch_programs", 1024)
+    default = dict(zip(_OPTIONS, _OPTION_DEFAULTS, strict=True))
+    batch_fused = tiled_kw.pop("batch_fused", default["batch_fused"])  # off: unfused batches
+    batch_worklist = tiled_kw.pop("batch_worklist", default["batch_worklist"])  # None: costs
+    batch_programs = tiled_kw.pop("batch_programs", default["batch_programs"])
+    # rounds per host sync of unfused batches: each while-loop trip copies its predicate to
+    # the host (about 42 us on an H100: a loop of 14 trivial trips took 0.74 ms against
+    # 0.15 ms for one trivial executable); their rounds also have an XLA spread each
+    batch_unroll = tiled_kw.pop("batch_unroll", default["batch_unroll"])
 
     def one(c, h, d0, gf, s):
         if tiled:
@@ -99,7 +99,7 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
             # per host sync, as here). Cost arrays go on a work list of the active (tile,
             # member) items: 42.8 against 47.2 ms with one program per tile and member on
             # another H100; pairs keep the member loop there (30.9 against 33.1 ms).
-            kw = tiled_kw if batch_fused else {**tiled_kw, "fused": False, "unroll": _BATCH_UNROLL}
+            kw = tiled_kw if batch_fused else {**tiled_kw, "fused": False, "unroll": batch_unroll}
             worklist = c_b if batch_worklist is None else batch_worklist
             if worklist and not batch_fused:
                 kw.update(worklist=True, programs=batch_programs)

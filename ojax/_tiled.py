@@ -69,17 +69,24 @@ __all__ = ["relax_tiled", "supports_tiled", "tile_geometry", "tiled_options"]
 
 _OPTIONS = (
     "tile", "local", "unroll", "num_warps", "reload", "grid_members", "fused", "cg", "packed",
-    "batch_fused", "batch_worklist", "batch_programs", "masked",
+    "batch_fused", "batch_worklist", "batch_programs", "masked", "bitmasks", "batch_unroll",
+)  # fmt: skip
+# the value each entry takes when an engine tuple stops before it: relax_tiled's defaults,
+# and for the batch_* entries those of ojax._engines._fixed_point (a test checks both)
+_OPTION_DEFAULTS = (
+    (4, 8, 32), 4, 2, 4, False, False, False, False, False, False, None, 1024, False, True, 2,
 )  # fmt: skip
 
 
 def tiled_options(engine) -> dict:
     """Keyword arguments of :func:`relax_tiled` from an engine tuple ``("tiled", tile,
     local, unroll, num_warps[, reload, grid_members, fused, cg, packed, batch_fused,
-    batch_worklist, batch_programs, masked])``. The ``batch_*`` entries are not arguments of
-    :func:`relax_tiled` (pop them): batches run in fused rounds (``batch_fused``), or
-    unfused with a list of active items on ``batch_programs`` programs
-    (``batch_worklist``), or else unfused (see :func:`ojax._engines._fixed_point`)."""
+    batch_worklist, batch_programs, masked, bitmasks, batch_unroll])``. The ``batch_*``
+    entries are not arguments of :func:`relax_tiled` (pop them): batches run in fused rounds
+    (``batch_fused``), or unfused with a list of active items on ``batch_programs`` programs
+    (``batch_worklist``), or else unfused, ``batch_unroll`` rounds per host sync (see
+    :func:`ojax._engines._fixed_point`). Every option is part of the static engine tuple, so
+    two settings are two traces (a module flag read at trace time would be cached away)."""
     if len(engine) - 1 > len(_OPTIONS):
         raise ValueError(f"a tiled engine tuple has at most {len(_OPTIONS) + 1} entries")
     return dict(zip(_OPTIONS, engine[1:], strict=False))
@@ -109,15 +116,6 @@ def _pad(x: Array, shape, ts, nt, fill) -> Array:
     lead = x.ndim - 3
     widths = [(0, 0)] * lead + [(1, m * t - n + 1) for n, t, m in zip(shape, ts, nt, strict=True)]
     return jnp.pad(x, widths, constant_values=fill)
-
-
-# True (the default since the sixth session): unfused rounds write each tile's side flags
-# as one bit mask into a zeroed buffer (idle tiles and members write nothing), as work-list
-# rounds do. False: 27 int32 flags per tile and member, zeros included (18 MB per round for
-# 64 members of a 100^3 grid). Tested equal in the interpreter; on an H100, 64 pairs took
-# 27.29 ms against 27.30 ms with the 27 flags (same run: equal within noise, less written).
-# ``search_diag ... flags27`` compares the two.
-_UNFUSED_MASKS = True
 
 
 def _no_nan(x: Array) -> Array:
@@ -330,6 +328,7 @@ def relax_tiled(
     worklist: bool = False,
     programs: int = 1024,
     masked: bool = False,
+    bitmasks: bool = True,
     max_rounds: Array | None = None,
 ):
     """Tiled label correcting for one problem, or B problems sharing the costs or with
@@ -366,6 +365,12 @@ def relax_tiled(
         masked: static; the kernel gathers the cost windows from the unpadded costs at
             clamped indices (+inf outside the grid) instead of a padded copy made per
             search (the predecessors then read the costs through a fused pad).
+        bitmasks: static; unfused rounds without a work list (one search unfused, the
+            member loop of pairs) write each tile's side flags as one bit mask into a
+            zeroed buffer, so idle tiles and members write nothing, instead of 27 int32
+            flags per tile and member, zeros included (18 MB per round for 64 members of a
+            100^3 grid). Fused and work-list rounds always use bit masks. H100: 64 pairs
+            21.1 ms with bit masks against 27.3 ms with 27 flags (BENCHMARKS.md).
         max_rounds: () int, traced; stop after this many rounds (rounded up to a multiple
             of ``unroll``) even if tiles are still active (diagnostics: the labels are then
             upper bounds, not optima). Default: the node count + 1 (never reached).
@@ -388,7 +393,7 @@ def relax_tiled(
         raise ValueError(f"h has {h.shape[0]} members, start/goal {B}")
     if worklist and fused:
         raise ValueError("worklist rounds are unfused: pass fused=False")
-    bitmasks = _UNFUSED_MASKS and not (fused or worklist)
+    bitmasks = bool(bitmasks) and not (fused or worklist)
     zeroed = worklist or bitmasks  # flag masks into a zeroed buffer (as in _round_kernel)
     grid_members = (grid_members or fused or own_costs) and B > 1 and not worklist
     valid_start = jnp.broadcast_to(jnp.asarray(valid_start), (B,))

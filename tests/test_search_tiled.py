@@ -195,7 +195,7 @@ def test_tiled_bad_input_raises(kwargs, field):
 
 
 @pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
-def test_kernel_lowers_to_triton_for_cuda(dtype, monkeypatch):
+def test_kernel_lowers_to_triton_for_cuda(dtype):
     """The compiled (not interpreted) kernel lowers to Triton for a CUDA GPU, from this
     machine: one problem, and 3 pairs sharing the costs with a heuristic per member (also
     with unfused bit masks), the kernel variants and both path walks."""
@@ -207,8 +207,10 @@ def test_kernel_lowers_to_triton_for_cuda(dtype, monkeypatch):
         h = jnp.zeros((), dtype)
         return _tiled.relax_tiled(c, h, s, g, (n,) * 3, offsets, jnp.asarray(True), interpret=False)
 
-    def pairs(c, S, G, h):
-        return _tiled.relax_tiled(c, h, S, G, (n,) * 3, offsets, jnp.ones(3, bool), interpret=False)
+    def pairs(c, S, G, h, bitmasks=True):
+        return _tiled.relax_tiled(
+            c, h, S, G, (n,) * 3, offsets, jnp.ones(3, bool), interpret=False, bitmasks=bitmasks
+        )  # fmt: skip
 
     def cuda_text(f, *args, static=()):  # the module lowered for CUDA, as text
         lowered = jax.jit(f, static_argnums=static).trace(*args)
@@ -254,11 +256,9 @@ def test_kernel_lowers_to_triton_for_cuda(dtype, monkeypatch):
         return _backtrack_labels(d, c, offsets, s, g, True, 50, interpret=False)
 
     assert "ojax_backtrack_labels" in cuda_text(walk_labels, labels, c, z, z + 5)
-    # unfused rounds in the other flag layout than the default (27 int32 flags per tile
-    # and member, or one bit mask per tile into a zeroed buffer)
-    monkeypatch.setattr(_tiled, "_UNFUSED_MASKS", not _tiled._UNFUSED_MASKS)
-    jax.clear_caches()  # the flag is read at trace time: drop the cached trace of `pairs`
-    text = cuda_text(pairs, *pair_args)
+    # unfused rounds with 27 int32 flags per tile and member (the default: one bit mask per
+    # tile into a zeroed buffer)
+    text = cuda_text(functools.partial(pairs, bitmasks=False), *pair_args)
     assert "ojax_relax_tiles" in text and text != pairs_text
 
 
@@ -338,7 +338,7 @@ def test_tiled_variants_match_scipy(kw, variant_reference):
 
 
 @pytest.mark.parametrize("grid_members", [False, True])
-def test_unfused_bit_masks_equal_flag_arrays(grid_members, variant_reference, monkeypatch):
+def test_unfused_bit_masks_equal_flag_arrays(grid_members, variant_reference):
     """Unfused rounds with one flag bit mask per tile into a zeroed buffer (idle items
     write nothing) give the labels and round counts of the 27-flag layout (the
     interpreter runs the tiles in the same order; on a GPU: the same optima)."""
@@ -346,8 +346,8 @@ def test_unfused_bit_masks_equal_flag_arrays(grid_members, variant_reference, mo
     for c, S, G, ok, _ in cases:
         runs = []
         for masks in (True, False):
-            monkeypatch.setattr(_tiled, "_UNFUSED_MASKS", masks)
-            runs.append(_relax_variant(offsets, c, S, G, ok, grid_members=grid_members)[:2])
+            kw = {"grid_members": grid_members, "bitmasks": masks}
+            runs.append(_relax_variant(offsets, c, S, G, ok, **kw)[:2])
         (d1, r1), (d0, r0) = runs
         if ON_GPU:  # each member's label at its own goal
             at = tuple(np.reshape(G, (-1, 3)).T)
@@ -356,3 +356,17 @@ def test_unfused_bit_masks_equal_flag_arrays(grid_members, variant_reference, mo
         else:
             np.testing.assert_array_equal(np.asarray(d1), np.asarray(d0))
             np.testing.assert_array_equal(np.asarray(r1), np.asarray(r0))
+
+
+def test_engine_option_defaults_match_relax_tiled():
+    """An engine tuple that stops early leaves the rest at relax_tiled's defaults; the
+    table that pads such tuples (diagnostics) and gives the batch_* defaults agrees."""
+    import inspect
+
+    params = inspect.signature(_tiled.relax_tiled).parameters
+    assert len(_tiled._OPTIONS) == len(_tiled._OPTION_DEFAULTS)
+    for name, value in zip(_tiled._OPTIONS, _tiled._OPTION_DEFAULTS, strict=True):
+        if not name.startswith("batch_"):
+            assert params[name].default == value, name
+    # the public defaults name every option
+    assert len(ojax.search._TILED_DEFAULTS) + 2 == len(_tiled._OPTIONS)

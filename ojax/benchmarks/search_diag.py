@@ -208,6 +208,22 @@ def _engine(v):
     return ("tiled",) + tuple(v)
 
 
+def _set_option(v, name, value):
+    """Variant ``v`` with engine option ``name`` set (``value`` None: as it was), padded to
+    that entry with the options' defaults; short variants keep the batch_fused that
+    ``batches`` gives them (their own ``fused``). Another option is another engine tuple,
+    so another trace (no cached trace is reused)."""
+    from ojax import _tiled
+
+    i = _tiled._OPTIONS.index(name)
+    full = list(v) + list(_tiled._OPTION_DEFAULTS[len(v) :])
+    if len(v) < 10:
+        full[9] = bool(v[6])
+    if value is not None:
+        full[i] = value
+    return tuple(full)
+
+
 def tiled(argv) -> dict:
     """The tiled engine (:mod:`ojax._tiled`): the kernel variants of
     :data:`TILED_VARIANTS` on one 100^3 search; where the public call's time goes
@@ -218,7 +234,7 @@ def tiled(argv) -> dict:
     Flags among the names: ``noreadback``, ``nobatch`` (skip those sections), ``profile``
     (the first named variant's relaxation timed against a cap on its rounds: the cost of
     each group of rounds), ``variants=a,b`` (the single-search variants to time)."""
-    from ojax import _engines, _tiled
+    from ojax import _tiled
     from ojax.chunkstore import save_json_atomic
 
     t_end = time.time() + (float(argv[3]) if len(argv) > 3 else 400)
@@ -406,34 +422,16 @@ def tiled(argv) -> dict:
         for w in walks if "batchwalks" in argv[4:] else walks[-1:]:  # flag: every walk
             nw = name + suffix(w)
             section(nw + "_batch", lambda nw=nw, v=v, w=w: batches(nw, v, walk=w))
-        if "flags27" in argv[4:] and name == batch_names[0]:  # unfused 27-flag layout
-
-            def flags27(name=name, v=v):  # the other layout than the default's
-                default = _tiled._UNFUSED_MASKS
-                _tiled._UNFUSED_MASKS = not default
-                jax.clear_caches()  # read at trace time: the cached traces have the default
-                try:
-                    tag = "_bitmasks" if not default else "_flags27"
-                    batches(name + suffix(walks[-1]) + tag, v, walk=walks[-1])
-                finally:
-                    _tiled._UNFUSED_MASKS = default
-                    jax.clear_caches()
-
-            section(name + "_flags27_batch", flags27)
+        if "flags27" in argv[4:] and name == batch_names[0]:  # the other unfused layout
+            masks = _set_option(v, "bitmasks", None)[13]
+            tag = "_flags27" if masks else "_bitmasks"
+            v2 = _set_option(v, "bitmasks", not masks)
+            nw = name + suffix(walks[-1]) + tag
+            section(name + "_flags27_batch", lambda nw=nw, v2=v2: batches(nw, v2, walk=walks[-1]))
         for u in batch_unrolls if name == batch_names[0] else []:  # rounds per host sync
             nw = name + suffix(walks[-1]) + f"_bu{u}"
-
-            def unrolled(nw=nw, v=v, u=u):
-                default = _engines._BATCH_UNROLL
-                _engines._BATCH_UNROLL = u
-                jax.clear_caches()  # read at trace time: the cached traces have the default
-                try:
-                    batches(nw, v, walk=walks[-1])
-                finally:
-                    _engines._BATCH_UNROLL = default
-                    jax.clear_caches()
-
-            section(nw + "_batch", unrolled)
+            vu = _set_option(v, "batch_unroll", u)
+            section(nw + "_batch", lambda nw=nw, vu=vu: batches(nw, vu, walk=walks[-1]))
         for o in opt_names if name == batch_names[0] else []:  # the first pick only
             nw = name + suffix(walks[-1])
             section(
