@@ -208,6 +208,34 @@ def _engine(v):
     return ("tiled",) + tuple(v)
 
 
+def _count_kernels(text: str, top: int = 12) -> dict:
+    """Of an optimized HLO module, the instructions that launch work (fusions, custom calls
+    such as the Pallas kernels, copies, scatters, gathers, reductions, dynamic-update
+    slices) and the control flow (whiles, conditionals), counted per computation that runs
+    them: the entry and the loop bodies, conditions and branches (fused computations'
+    insides launch nothing of their own). The ``top`` computations with the most, as
+    ``{name: "fusion=3 while=1 ..."}``: what a search launches outside and inside its loops."""
+    ops = ("fusion", "custom-call", "copy", "while", "conditional", "scatter", "reduce",
+           "dynamic-update-slice", "gather")  # fmt: skip
+    counts, comp = {}, None
+    for line in text.splitlines():
+        if line and not line.startswith(" ") and "{" in line:  # a computation's header
+            head = line.split(" ", 2)
+            comp = head[1] if head[0] == "ENTRY" else head[0]
+            if comp.startswith(("%fused", "%wrapped", "fused", "wrapped")):
+                comp = None  # inside one kernel
+            continue
+        if comp is None or "=" not in line:
+            continue
+        rhs = line.split("=", 1)[1]
+        for op in ops:
+            if f" {op}(" in rhs:
+                counts.setdefault(comp, {}).setdefault(op, 0)
+                counts[comp][op] += 1
+    ranked = sorted(counts.items(), key=lambda kv: -sum(kv[1].values()))[:top]
+    return {k: " ".join(f"{op}={n}" for op, n in v.items()) for k, v in ranked}
+
+
 def _set_option(v, name, value):
     """Variant ``v`` with engine option ``name`` set (``value`` None: as it was), padded to
     that entry with the options' defaults; short variants keep the batch_fused that
@@ -238,7 +266,7 @@ def tiled(argv) -> dict:
     from ojax.chunkstore import save_json_atomic
 
     t_end = time.time() + (float(argv[3]) if len(argv) > 3 else 400)
-    flags = ("noreadback", "profile", "nobatch", "flags27", "batchwalks")
+    flags = ("noreadback", "profile", "nobatch", "flags27", "batchwalks", "hlo")
     opt_names = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("copts=")]
     opt_names = opt_names[0] if opt_names else []  # each variant also with these options
     batch_unrolls = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("bu=")]
@@ -284,6 +312,11 @@ def tiled(argv) -> dict:
         r = f(c, s, g)
         out[name + "_rounds"] = int(r.rounds)
         out[name + "_exact"] = float(r.cost) == ref
+        if "hlo" in argv[4:]:  # the optimized module: what runs outside and inside the loops
+            text = f.lower(c, s, g).compile().as_text()
+            with open(f"{argv[1]}.{name}.hlo.txt", "w") as fh:
+                fh.write(text)
+            out[name + "_hlo_ops"] = _count_kernels(text)
 
     def suffix(walk):
         return "" if walk == "doubling" else "_" + walk
