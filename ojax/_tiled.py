@@ -370,7 +370,8 @@ def relax_tiled(
             zeroed buffer, so idle tiles and members write nothing, instead of 27 int32
             flags per tile and member, zeros included (18 MB per round for 64 members of a
             100^3 grid). Fused and work-list rounds always use bit masks. H100: 64 pairs
-            21.1 ms with bit masks against 27.3 ms with 27 flags (BENCHMARKS.md).
+            21.1 ms with bit masks against 27.3 ms with 27 flags (two runs on the same
+            problems; BENCHMARKS.md).
         max_rounds: () int, traced; stop after this many rounds (rounded up to a multiple
             of ``unroll``) even if tiles are still active (diagnostics: the labels are then
             upper bounds, not optima). Default: the node count + 1 (never reached).
