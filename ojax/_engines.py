@@ -15,6 +15,8 @@ from ojax._tiled import _OPTION_DEFAULTS, _OPTIONS, relax_tiled, tiled_options
 
 __all__ = ["_fixed_point"]
 
+_TILED_DEFAULT = dict(zip(_OPTIONS, _OPTION_DEFAULTS, strict=True))  # the batch_* entries
+
 
 def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None, engine=None):
     """Relax until no label that can still improve the goal changes (<= N + 1 rounds).
@@ -40,14 +42,13 @@ def _fixed_point(edge_cost, h, d0, goal, offsets, inner, boxes=True, start=None,
     blocks = engine is not None and engine[0] == "blocks"
     tiled = engine is not None and engine[0] == "tiled"
     tiled_kw = tiled_options(engine) if tiled else {}
-    default = dict(zip(_OPTIONS, _OPTION_DEFAULTS, strict=True))
-    batch_fused = tiled_kw.pop("batch_fused", default["batch_fused"])  # off: unfused batches
-    batch_worklist = tiled_kw.pop("batch_worklist", default["batch_worklist"])  # None: costs
-    batch_programs = tiled_kw.pop("batch_programs", default["batch_programs"])
+    batch_fused = tiled_kw.pop("batch_fused", _TILED_DEFAULT["batch_fused"])  # off: unfused batches
+    batch_worklist = tiled_kw.pop("batch_worklist", _TILED_DEFAULT["batch_worklist"])  # None: costs
+    batch_programs = tiled_kw.pop("batch_programs", _TILED_DEFAULT["batch_programs"])
     # rounds per host sync of unfused batches: each while-loop trip copies its predicate to
     # the host (about 42 us on an H100: a loop of 14 trivial trips took 0.74 ms against
     # 0.15 ms for one trivial executable); their rounds also have an XLA spread each
-    batch_unroll = tiled_kw.pop("batch_unroll", default["batch_unroll"])
+    batch_unroll = tiled_kw.pop("batch_unroll", _TILED_DEFAULT["batch_unroll"])
 
     def one(c, h, d0, gf, s):
         if tiled:

@@ -236,19 +236,24 @@ def _count_kernels(text: str, top: int = 12) -> dict:
     return {k: " ".join(f"{op}={n}" for op, n in v.items()) for k, v in ranked}
 
 
-def _set_option(v, name, value):
-    """Variant ``v`` with engine option ``name`` set (``value`` None: as it was), padded to
-    that entry with the options' defaults; short variants keep the batch_fused that
-    ``batches`` gives them (their own ``fused``). Another option is another engine tuple,
-    so another trace (no cached trace is reused)."""
+def _full_variant(v) -> tuple:
+    """Variant ``v`` with every engine option, padded with the options' defaults; a short
+    variant (no batch_fused entry) batches as it runs alone: batch_fused = its fused."""
     from ojax import _tiled
 
-    i = _tiled._OPTIONS.index(name)
     full = list(v) + list(_tiled._OPTION_DEFAULTS[len(v) :])
     if len(v) < 10:
         full[9] = bool(v[6])
-    if value is not None:
-        full[i] = value
+    return tuple(full)
+
+
+def _set_option(v, name, value) -> tuple:
+    """:func:`_full_variant` of ``v`` with engine option ``name`` set to ``value``. Another
+    option is another engine tuple, so another trace (no cached trace is reused)."""
+    from ojax import _tiled
+
+    full = list(_full_variant(v))
+    full[_tiled._OPTIONS.index(name)] = value
     return tuple(full)
 
 
@@ -432,8 +437,7 @@ def tiled(argv) -> dict:
         base["costs"] = [float(one(cs[i], S[0], G[0]).cost) for i in range(4)]
 
     def batches(name, v, copts=None, walk="doubling"):  # fused variants: batch_fused
-        full = tuple(v) + (False,) * (9 - len(v)) + (bool(v[6]),) if len(v) < 10 else v
-        static = (st, L, 8, walk, _engine(full))
+        static = (st, L, 8, walk, _engine(_full_variant(v)))
         jit = functools.partial(jax.jit, compiler_options=copts)
         pairs = jit(jax.vmap(lambda s, g: search._solve(c, s, g, h0, static)))
         costs = jit(jax.vmap(lambda cc: search._solve(cc, S[0], G[0], h0, static)))
@@ -456,7 +460,7 @@ def tiled(argv) -> dict:
             nw = name + suffix(w)
             section(nw + "_batch", lambda nw=nw, v=v, w=w: batches(nw, v, walk=w))
         if "flags27" in argv[4:] and name == batch_names[0]:  # the other unfused layout
-            masks = _set_option(v, "bitmasks", None)[13]
+            masks = _full_variant(v)[13]  # bitmasks
             tag = "_flags27" if masks else "_bitmasks"
             v2 = _set_option(v, "bitmasks", not masks)
             nw = name + suffix(walks[-1]) + tag
