@@ -241,9 +241,10 @@ def _full_variant(v) -> tuple:
     variant (no batch_fused entry) batches as it runs alone: batch_fused = its fused."""
     from ojax import _tiled
 
+    at = _tiled._OPTIONS.index
     full = list(v) + list(_tiled._OPTION_DEFAULTS[len(v) :])
-    if len(v) < 10:
-        full[9] = bool(v[6])
+    if len(v) <= at("batch_fused"):
+        full[at("batch_fused")] = bool(v[at("fused")])
     return tuple(full)
 
 
@@ -404,7 +405,7 @@ def tiled(argv) -> dict:
         out["read_small_ms"] = T(lambda: np.asarray(small + 1))  # one tiny op and its D2H
         out["ready_ms"] = T(lambda: small)  # block_until_ready on a ready array
         # the floor of any executable here: one tiny jitted op, and a while loop of 14
-        # trips (a search's host syncs: 53 rounds, 4 per sync) of tiny steps
+        # trips of tiny steps (the host syncs of a 53-round search at 4 rounds per sync)
         tiny = jax.jit(lambda x: x + 1)
         out["floor_jit_ms"] = T(lambda: tiny(small))
         loop = jax.jit(
@@ -460,7 +461,7 @@ def tiled(argv) -> dict:
             nw = name + suffix(w)
             section(nw + "_batch", lambda nw=nw, v=v, w=w: batches(nw, v, walk=w))
         if "flags27" in argv[4:] and name == batch_names[0]:  # the other unfused layout
-            masks = _full_variant(v)[13]  # bitmasks
+            masks = _full_variant(v)[_tiled._OPTIONS.index("bitmasks")]
             tag = "_flags27" if masks else "_bitmasks"
             v2 = _set_option(v, "bitmasks", not masks)
             nw = name + suffix(walks[-1]) + tag
