@@ -70,18 +70,20 @@ __all__ = ["relax_tiled", "supports_tiled", "tile_geometry", "tiled_options"]
 _OPTIONS = (
     "tile", "local", "unroll", "num_warps", "reload", "grid_members", "fused", "cg", "packed",
     "batch_fused", "batch_worklist", "batch_programs", "masked", "bitmasks", "batch_unroll",
+    "persistent",
 )  # fmt: skip
 # the value each entry takes when an engine tuple stops before it: relax_tiled's defaults,
 # and for the batch_* entries those of ojax._engines._fixed_point (a test checks both)
 _OPTION_DEFAULTS = (
     (4, 8, 32), 4, 2, 4, False, False, False, False, False, False, None, 1024, False, True, 2,
+    None,
 )  # fmt: skip
 
 
 def tiled_options(engine) -> dict:
     """Keyword arguments of :func:`relax_tiled` from an engine tuple ``("tiled", tile,
     local, unroll, num_warps[, reload, grid_members, fused, cg, packed, batch_fused,
-    batch_worklist, batch_programs, masked, bitmasks, batch_unroll])``. The ``batch_*``
+    batch_worklist, batch_programs, masked, bitmasks, batch_unroll, persistent])``. The ``batch_*``
     entries are not arguments of :func:`relax_tiled` (pop them): batches run in fused rounds
     (``batch_fused``), or unfused with a list of active items on ``batch_programs`` programs
     (``batch_worklist``), or else unfused, ``batch_unroll`` rounds per host sync (see
@@ -134,7 +136,7 @@ def _tight_predecessors(D: Array, cost_p: Array, shape, offsets) -> Array:
 def _round_kernel(
     offsets, ts, shape, local, has_h, barrier, B, h_per_member=False, *, reload=False,
     grid_members=False, fused=False, own_costs=False, cg=False, packed=False, nt=None,
-    worklist=False, masked=False, bitmasks=False,
+    worklist=False, masked=False, bitmasks=False, persistent=None,
 ):  # fmt: skip
     """The kernel of one round (see the module docstring), for static moves and tiles, and
     B members (start/goal pairs) that share the costs.
@@ -154,7 +156,10 @@ def _round_kernel(
     are bit masks as in fused rounds, written only by the items that ran (the buffer
     comes in zeroed). ``masked``: the costs come unpadded, (B or 1, K, X, Y, Z), and a
     tile gathers its cost windows at clamped indices, +inf where the source cell v - o_k
-    lies outside the grid (no padded copy of the costs per search).
+    lies outside the grid (no padded copy of the costs per search). ``persistent`` (fused,
+    B == 1): that many programs, program p running tiles p, p + P, ... after reading all
+    their activity in one gather (instead of one program per tile: an idle program costs a
+    launch slot of the kernel's full register budget).
     """
     from jax.experimental.pallas import triton as plt  # masked store, block barrier, atomics
 
@@ -286,6 +291,36 @@ def _round_kernel(
             lax.fori_loop(0, trips, item, 0)
             return
 
+        if persistent:  # fused, one member: program p runs tiles p, p + P, ... (T tiles)
+            p, P = pl.program_id(0), pl.num_programs(0)
+            ny, nz = nt[1], nt[2]
+            T = math.prod(nt)
+            KT = -(-T // persistent)  # tiles per program
+            KP = 1 << max(0, (KT - 1).bit_length())  # Triton shapes are powers of two
+            # every tile's activity in one gather of the 27 words of its neighbours (bit s
+            # of the word of tile t - delta_s, as ``active``), not 27 dependent loads each
+            k2 = lax.broadcasted_iota(jnp.int32, (KP, 32), 0)
+            s2 = jnp.minimum(lax.broadcasted_iota(jnp.int32, (KP, 32), 1), len(_SIDES) - 1)
+            t2 = jnp.minimum(p + k2 * P, T - 1)
+            i2, j2, l2 = t2 // (ny * nz), (t2 // nz) % ny, t2 % nz
+            words = Fa[0, i2 + 2 - s2 // 9, j2 + 2 - (s2 // 3) % 3, l2 + 2 - s2 % 3]
+            acts = jnp.max((words >> s2) & 1, axis=1)  # (KP,)
+            kk = lax.broadcasted_iota(jnp.int32, (KP,), 0)
+
+            def item(k, carry):
+                t = p + k * P
+                a = jnp.sum(jnp.where(kk == k, acts, 0))
+                member = tile(t // (ny * nz), (t // nz) % ny, t % nz)[0]
+
+                @pl.when(t < T)
+                def _tile():
+                    member(0, None, a)
+
+                return carry
+
+            lax.fori_loop(0, KT, item, 0)
+            return
+
         p0, j, l = pl.program_id(0), pl.program_id(1), pl.program_id(2)
         i = p0 // B if grid_members else p0
         member, load_cin, active, zero_flags, _ = tile(i, j, l)
@@ -304,6 +339,13 @@ def _round_kernel(
             each_member(zero_flags)
 
     return kernel
+
+
+def _peel(body, init, max_rounds):
+    """The loop's first trip, run before the loop (so its test before that trip, always
+    true for a valid start, costs no host sync: about 42 us on an H100) when the rounds are
+    not capped. An invalid start then runs ``unroll`` idle rounds (nothing is active)."""
+    return body(init) if max_rounds is None else init
 
 
 def relax_tiled(
@@ -329,6 +371,7 @@ def relax_tiled(
     programs: int = 1024,
     masked: bool = False,
     bitmasks: bool = True,
+    persistent: int | None = None,
     max_rounds: Array | None = None,
 ):
     """Tiled label correcting for one problem, or B problems sharing the costs or with
@@ -345,7 +388,8 @@ def relax_tiled(
         tile: static tile shape (powers of two; clipped to the grid).
         local: static Gauss-Seidel sweeps per active tile and round.
         unroll: static rounds per loop iteration (one host sync each on a GPU; a round
-            with no active tile only launches the kernel).
+            with no active tile only launches the kernel). The first iteration runs
+            before the loop (:func:`_peel`), so at least ``unroll`` rounds run.
         num_warps: static Triton warps per tile.
         interpret: run the kernel in Pallas's interpreter (default: on the CPU).
         reload: static; read the cost windows in every sweep (from the caches) instead
@@ -372,6 +416,9 @@ def relax_tiled(
             100^3 grid). Fused and work-list rounds always use bit masks. H100: 64 pairs
             21.1 ms with bit masks against 27.3 ms with 27 flags (two runs on the same
             problems; BENCHMARKS.md).
+        persistent: static; fused rounds of one member (ignored otherwise) on this many
+            programs, each running every P-th tile after reading their activity in one
+            gather, instead of one program per tile (None).
         max_rounds: () int, traced; stop after this many rounds (rounded up to a multiple
             of ``unroll``) even if tiles are still active (diagnostics: the labels are then
             upper bounds, not optima). Default: the node count + 1 (never reached).
@@ -397,6 +444,7 @@ def relax_tiled(
     bitmasks = bool(bitmasks) and not (fused or worklist)
     zeroed = worklist or bitmasks  # flag masks into a zeroed buffer (as in _round_kernel)
     grid_members = (grid_members or fused or own_costs) and B > 1 and not worklist
+    persistent = int(persistent) if persistent and fused and B == 1 else None
     valid_start = jnp.broadcast_to(jnp.asarray(valid_start), (B,))
     ts, nt, Dshape = tile_geometry(shape, tile)
     dtype = cost.dtype
@@ -421,6 +469,7 @@ def relax_tiled(
         offsets, ts, shape, int(local), has_h, not interpret, B, hpm,
         reload=reload, grid_members=grid_members, fused=fused, own_costs=own_costs, cg=cg,
         packed=packed, nt=nt, worklist=worklist, masked=masked, bitmasks=bitmasks,
+        persistent=persistent,
     )  # fmt: skip
     extra = {}
     if not interpret:
@@ -428,7 +477,10 @@ def relax_tiled(
 
         extra["compiler_params"] = plt.CompilerParams(num_warps=int(num_warps), num_stages=1)
     W = B * math.prod(nt)  # (tile, member) items
-    grid = (min(int(programs), W),) if worklist else (nt[0] * B,) + nt[1:] if grid_members else nt
+    if worklist or persistent:
+        grid = (min(int(programs if worklist else persistent), W),)
+    else:
+        grid = (nt[0] * B,) + nt[1:] if grid_members else nt
     cost_k = (cost if own_costs else cost[None]) if masked else cost_p  # read by the kernel
     consts = (goal + 1, cost_k) + ((h_p,) if has_h else ())
     n_sides = len(_SIDES)
@@ -472,7 +524,7 @@ def relax_tiled(
             return jnp.any(state[1] != 0) & (state[4] < cap)
 
         init = (D0, Fa0, jnp.zeros(Fshape, jnp.int32), jnp.zeros(B, jnp.int32), jnp.int32(0))
-        D, _, _, rounds, _ = lax.while_loop(cond, body, init)
+        D, _, _, rounds, _ = lax.while_loop(cond, body, _peel(body, init, max_rounds))
     else:  # unfused: XLA derives each round's activity from the kernel's flags
         act0 = _spread(jnp.broadcast_to(seed[..., None], seed.shape + (n_sides,)))
         no_any = jnp.zeros((1, 1, 1), jnp.int32)  # per-program activity: not read
@@ -498,7 +550,8 @@ def relax_tiled(
         def cond(state):
             return jnp.any(state[1] != 0) & jnp.all(state[2] < cap)
 
-        D, _, rounds = lax.while_loop(cond, body, (D0, act0, jnp.zeros(B, jnp.int32)))
+        init = (D0, act0, jnp.zeros(B, jnp.int32))
+        D, _, rounds = lax.while_loop(cond, body, _peel(body, init, max_rounds))
     pred = _tight_predecessors(D, cost_p, shape, offsets)
     labels = D[(slice(None),) + tuple(slice(1, 1 + n) for n in shape)]
     if not batched:

@@ -81,8 +81,8 @@ __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
 # 100^3 search took 1.99 ms against 2.31 ms with 4, same run), 4 warps, no reload, no
 # grid_members, fused, no cg, packed, batch_fused off, batch_worklist None (cost arrays
 # only), 1024 programs, masked (cost windows gathered from the unpadded costs), bit masks
-# (unfused flags), 2 rounds per host sync for batches
-_TILED_DEFAULTS = (8, 4, False, False, True, False, True, False, None, 1024, True, True, 2)
+# (unfused flags), 2 rounds per host sync for batches, one program per tile (not persistent)
+_TILED_DEFAULTS = (8, 4, False, False, True, False, True, False, None, 1024, True, True, 2, None)
 
 
 @functools.lru_cache(maxsize=256)

@@ -190,6 +190,12 @@ TILED_VARIANTS = {
     "public": ((2, 8, 32), 4) + search._TILED_DEFAULTS,
     "public_u12": ((2, 8, 32), 4, 12) + search._TILED_DEFAULTS[1:],  # rounds per host sync
     "public_u16": ((2, 8, 32), 4, 16) + search._TILED_DEFAULTS[1:],
+    # fused rounds on P programs, each striding over the tiles (activity read in one gather)
+    **{
+        f"public_p{P}": ((2, 8, 32), 4) + search._TILED_DEFAULTS[:-1] + (P,)
+        for P in (264, 528, 1056)
+    },
+    "public_p528_u12": ((2, 8, 32), 4, 12) + search._TILED_DEFAULTS[1:-1] + (528,),
     "masked": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, None, 1024, True),
     "masked_u8": ((2, 8, 32), 4, 8, 4, False, False, True, False, True, False, None, 1024, True),
     "masked_wl": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 1024, True),
@@ -236,6 +242,54 @@ def _count_kernels(text: str, top: int = 12) -> dict:
     return {k: " ".join(f"{op}={n}" for op, n in v.items()) for k, v in ranked}
 
 
+def _trace(fn, calls: int = 3) -> dict:
+    """The profiler's view of ``fn`` (warm): the device kernels of the last of ``calls``
+    calls as ``[start us after the call began, duration us, name]`` rows, the busy and
+    total time of that call, and the host events of that call with the most total time
+    (where the host waits: the loops' predicate copies)."""
+    import collections
+    import glob
+    import gzip
+    import tempfile
+
+    jax.block_until_ready(fn())
+    log = tempfile.mkdtemp()
+    with jax.profiler.trace(log, create_perfetto_trace=True):
+        for i in range(calls):
+            with jax.profiler.TraceAnnotation(f"ojax_call{i}"):
+                jax.block_until_ready(fn())
+    path = glob.glob(log + "/**/perfetto_trace.json.gz", recursive=True)[0]
+    with gzip.open(path) as fh:
+        events = json.load(fh)
+    events = events["traceEvents"] if isinstance(events, dict) else events
+    procs = {
+        e["pid"]: e["args"]["name"]
+        for e in events
+        if e.get("ph") == "M" and e.get("name") == "process_name"
+    }
+    spans = [e for e in events if e.get("ph") == "X"]
+    mark = [e for e in spans if e["name"] == f"ojax_call{calls - 1}"][0]
+    t0, t1 = mark["ts"], mark["ts"] + mark["dur"]
+    inside = [e for e in spans if t0 <= e["ts"] <= t1 and e is not mark]
+    device = sorted(
+        (e for e in inside if "host" not in procs.get(e["pid"], "host").lower()),
+        key=lambda e: e["ts"],
+    )
+    host = collections.Counter()
+    for e in inside:
+        if "host" in procs.get(e["pid"], "host").lower():
+            host[e["name"][:60]] += e["dur"]
+    return {
+        "call_us": round(mark["dur"], 1),
+        "device_busy_us": round(sum(e["dur"] for e in device), 1),
+        "processes": sorted(set(procs.values())),
+        "device": [[round(e["ts"] - t0, 1), round(e["dur"], 1), e["name"][:50]] for e in device][
+            :600
+        ],
+        "host_top": [[k, round(v, 1)] for k, v in host.most_common(25)],
+    }
+
+
 def _full_variant(v) -> tuple:
     """Variant ``v`` with every engine option, padded with the options' defaults; a short
     variant (no batch_fused entry) batches as it runs alone: batch_fused = its fused."""
@@ -272,7 +326,7 @@ def tiled(argv) -> dict:
     from ojax.chunkstore import save_json_atomic
 
     t_end = time.time() + (float(argv[3]) if len(argv) > 3 else 400)
-    flags = ("noreadback", "profile", "nobatch", "flags27", "batchwalks", "hlo")
+    flags = ("noreadback", "profile", "nobatch", "flags27", "batchwalks", "hlo", "trace")
     opt_names = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("copts=")]
     opt_names = opt_names[0] if opt_names else []  # each variant also with these options
     batch_unrolls = [a.split("=", 1)[1].split(",") for a in argv[4:] if a.startswith("bu=")]
@@ -323,6 +377,8 @@ def tiled(argv) -> dict:
             with open(f"{argv[1]}.{name}.hlo.txt", "w") as fh:
                 fh.write(text)
             out[name + "_hlo_ops"] = _count_kernels(text)
+        if "trace" in argv[4:]:  # the device's timeline of one call (profiler, CUPTI)
+            out[name + "_trace"] = _trace(lambda: f(c, s, g))
 
     def suffix(walk):
         return "" if walk == "doubling" else "_" + walk
