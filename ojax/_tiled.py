@@ -70,20 +70,18 @@ __all__ = ["relax_tiled", "supports_tiled", "tile_geometry", "tiled_options"]
 _OPTIONS = (
     "tile", "local", "unroll", "num_warps", "reload", "grid_members", "fused", "cg", "packed",
     "batch_fused", "batch_worklist", "batch_programs", "masked", "bitmasks", "batch_unroll",
-    "persistent",
 )  # fmt: skip
 # the value each entry takes when an engine tuple stops before it: relax_tiled's defaults,
 # and for the batch_* entries those of ojax._engines._fixed_point (a test checks both)
 _OPTION_DEFAULTS = (
     (4, 8, 32), 4, 2, 4, False, False, False, False, False, False, None, 1024, False, True, 2,
-    None,
 )  # fmt: skip
 
 
 def tiled_options(engine) -> dict:
     """Keyword arguments of :func:`relax_tiled` from an engine tuple ``("tiled", tile,
     local, unroll, num_warps[, reload, grid_members, fused, cg, packed, batch_fused,
-    batch_worklist, batch_programs, masked, bitmasks, batch_unroll, persistent])``. The ``batch_*``
+    batch_worklist, batch_programs, masked, bitmasks, batch_unroll])``. The ``batch_*``
     entries are not arguments of :func:`relax_tiled` (pop them): batches run in fused rounds
     (``batch_fused``), or unfused with a list of active items on ``batch_programs`` programs
     (``batch_worklist``), or else unfused, ``batch_unroll`` rounds per host sync (see
@@ -136,7 +134,7 @@ def _tight_predecessors(D: Array, cost_p: Array, shape, offsets) -> Array:
 def _round_kernel(
     offsets, ts, shape, local, has_h, barrier, B, h_per_member=False, *, reload=False,
     grid_members=False, fused=False, own_costs=False, cg=False, packed=False, nt=None,
-    worklist=False, masked=False, bitmasks=False, persistent=None,
+    worklist=False, masked=False, bitmasks=False,
 ):  # fmt: skip
     """The kernel of one round (see the module docstring), for static moves and tiles, and
     B members (start/goal pairs) that share the costs.
@@ -156,10 +154,7 @@ def _round_kernel(
     are bit masks as in fused rounds, written only by the items that ran (the buffer
     comes in zeroed). ``masked``: the costs come unpadded, (B or 1, K, X, Y, Z), and a
     tile gathers its cost windows at clamped indices, +inf where the source cell v - o_k
-    lies outside the grid (no padded copy of the costs per search). ``persistent`` (fused,
-    B == 1): that many programs, program p running tiles p, p + P, ... after reading all
-    their activity in one gather (instead of one program per tile: an idle program costs a
-    launch slot of the kernel's full register budget).
+    lies outside the grid (no padded copy of the costs per search).
     """
     from jax.experimental.pallas import triton as plt  # masked store, block barrier, atomics
 
@@ -178,7 +173,7 @@ def _round_kernel(
     def kernel(*refs):
         refs = list(refs)
         if fused:
-            r_ref, Fa = refs.pop(0), refs.pop(0)
+            Fa = refs.pop(0)
             any_ref = act_ref = None
         elif worklist:
             count_ref, work_ref = refs.pop(0), refs.pop(0)
@@ -189,6 +184,9 @@ def _round_kernel(
         n_in = 3 if fused else 2 if zeroed else 1  # aliased inputs, then the outputs
         D, F = refs[n_in], refs[n_in + 1]
         R = refs[n_in + 2] if fused else None
+        # fused: the round's index, in a plane of the flag buffer past its border (written
+        # by program 0 into the next round's buffer: no XLA op between rounds)
+        r_at = (0, nt[0] + 2, 0, 0) if fused else None
 
         def tile(i, j, l):  # the helpers of tile (i, j, l), for traced tile indices
             x0, y0, z0 = i * TX, j * TY, l * TZ  # tile origin (grid coordinates)
@@ -261,7 +259,7 @@ def _round_kernel(
                         plt.debug_barrier()
                 put_flags(b, (_reduce_sides_packed if packed else _reduce_sides)(ch, ts))
                 if fused:
-                    plt.atomic_max(R, (b,), r_ref[0] + 1)
+                    plt.atomic_max(R, (b,), Fa[r_at] + 1)
 
             def member(b, cin, act):
                 b = jnp.asarray(b, jnp.int32)  # a traced index (the store's view needs one)
@@ -291,42 +289,18 @@ def _round_kernel(
             lax.fori_loop(0, trips, item, 0)
             return
 
-        if persistent:  # fused, one member: program p runs tiles p, p + P, ... (T tiles)
-            p, P = pl.program_id(0), pl.num_programs(0)
-            ny, nz = nt[1], nt[2]
-            T = math.prod(nt)
-            KT = -(-T // persistent)  # tiles per program
-            KP = 1 << max(0, (KT - 1).bit_length())  # Triton shapes are powers of two
-            # every tile's activity in one gather of the 27 words of its neighbours (bit s
-            # of the word of tile t - delta_s, as ``active``), not 27 dependent loads each
-            k2 = lax.broadcasted_iota(jnp.int32, (KP, 32), 0)
-            s2 = jnp.minimum(lax.broadcasted_iota(jnp.int32, (KP, 32), 1), len(_SIDES) - 1)
-            t2 = jnp.minimum(p + k2 * P, T - 1)
-            i2, j2, l2 = t2 // (ny * nz), (t2 // nz) % ny, t2 % nz
-            words = Fa[0, i2 + 2 - s2 // 9, j2 + 2 - (s2 // 3) % 3, l2 + 2 - s2 % 3]
-            acts = jnp.max((words >> s2) & 1, axis=1)  # (KP,)
-            kk = lax.broadcasted_iota(jnp.int32, (KP,), 0)
-
-            def item(k, carry):
-                t = p + k * P
-                a = jnp.sum(jnp.where(kk == k, acts, 0))
-                member = tile(t // (ny * nz), (t // nz) % ny, t % nz)[0]
-
-                @pl.when(t < T)
-                def _tile():
-                    member(0, None, a)
-
-                return carry
-
-            lax.fori_loop(0, KT, item, 0)
-            return
-
         p0, j, l = pl.program_id(0), pl.program_id(1), pl.program_id(2)
         i = p0 // B if grid_members else p0
         member, load_cin, active, zero_flags, _ = tile(i, j, l)
         if per_program:  # one member per program (costs loaded inside, if active)
             b = p0 % B if grid_members else 0
             member(b, None, active(b))
+            if fused:
+
+                @pl.when((p0 == 0) & (j == 0) & (l == 0))
+                def _count():
+                    F[r_at] = Fa[r_at] + 1
+
             return
 
         @pl.when(any_ref[i, j, l] != 0)
@@ -371,7 +345,6 @@ def relax_tiled(
     programs: int = 1024,
     masked: bool = False,
     bitmasks: bool = True,
-    persistent: int | None = None,
     max_rounds: Array | None = None,
 ):
     """Tiled label correcting for one problem, or B problems sharing the costs or with
@@ -416,9 +389,6 @@ def relax_tiled(
             100^3 grid). Fused and work-list rounds always use bit masks. H100: 64 pairs
             21.1 ms with bit masks against 27.3 ms with 27 flags (two runs on the same
             problems; BENCHMARKS.md).
-        persistent: static; fused rounds of one member (ignored otherwise) on this many
-            programs, each running every P-th tile after reading their activity in one
-            gather, instead of one program per tile (None).
         max_rounds: () int, traced; stop after this many rounds (rounded up to a multiple
             of ``unroll``) even if tiles are still active (diagnostics: the labels are then
             upper bounds, not optima). Default: the node count + 1 (never reached).
@@ -444,7 +414,6 @@ def relax_tiled(
     bitmasks = bool(bitmasks) and not (fused or worklist)
     zeroed = worklist or bitmasks  # flag masks into a zeroed buffer (as in _round_kernel)
     grid_members = (grid_members or fused or own_costs) and B > 1 and not worklist
-    persistent = int(persistent) if persistent and fused and B == 1 else None
     valid_start = jnp.broadcast_to(jnp.asarray(valid_start), (B,))
     ts, nt, Dshape = tile_geometry(shape, tile)
     dtype = cost.dtype
@@ -469,7 +438,6 @@ def relax_tiled(
         offsets, ts, shape, int(local), has_h, not interpret, B, hpm,
         reload=reload, grid_members=grid_members, fused=fused, own_costs=own_costs, cg=cg,
         packed=packed, nt=nt, worklist=worklist, masked=masked, bitmasks=bitmasks,
-        persistent=persistent,
     )  # fmt: skip
     extra = {}
     if not interpret:
@@ -477,20 +445,21 @@ def relax_tiled(
 
         extra["compiler_params"] = plt.CompilerParams(num_warps=int(num_warps), num_stages=1)
     W = B * math.prod(nt)  # (tile, member) items
-    if worklist or persistent:
-        grid = (min(int(programs if worklist else persistent), W),)
-    else:
-        grid = (nt[0] * B,) + nt[1:] if grid_members else nt
+    grid = (min(int(programs), W),) if worklist else (nt[0] * B,) + nt[1:] if grid_members else nt
     cost_k = (cost if own_costs else cost[None]) if masked else cost_p  # read by the kernel
     consts = (goal + 1, cost_k) + ((h_p,) if has_h else ())
     n_sides = len(_SIDES)
-    d_index = 2 + len(consts)  # the labels (aliased), after the flags in and the consts
+    # the labels (aliased), after the flags in (fused: one buffer) and the consts
+    d_index = (1 if fused else 2) + len(consts)
     labels_out = jax.ShapeDtypeStruct((B,) + Dshape, dtype)
     Fshape = (B,) + tuple(m + 2 for m in nt)  # flag bit masks with a border of zeros
+    # fused: one more plane along the first tile axis, for the round index (never read as
+    # flags: a tile's neighbours reach the border only)
+    Fshape_r = (B, nt[0] + 3) + Fshape[2:]
     if fused:  # flag words and round counters, aliased too
         out_shape = (
             labels_out,
-            jax.ShapeDtypeStruct(Fshape, jnp.int32),
+            jax.ShapeDtypeStruct(Fshape_r, jnp.int32),
             jax.ShapeDtypeStruct((B,), jnp.int32),
         )
         aliases = {d_index: 0, d_index + 1: 1, d_index + 2: 2}
@@ -511,20 +480,21 @@ def relax_tiled(
     )
     if fused:
         inner_at = (slice(None),) + tuple(slice(1, 1 + m) for m in nt)
-        Fa0 = jnp.zeros(Fshape, jnp.int32).at[inner_at].set(seed * ((1 << n_sides) - 1))
+        Fa0 = jnp.zeros(Fshape_r, jnp.int32).at[inner_at].set(seed * ((1 << n_sides) - 1))
 
-        def body(state):
-            D, Fa, Fb, R, r = state
+        def body(state):  # ping-pong flag buffers; the kernel advances the round index
+            D, Fa, Fb, R = state
             for _ in range(unroll):
-                D, Fb, R = call(r[None], Fa, *consts, D, Fb, R)
-                Fa, Fb, r = Fb, Fa, r + 1
-            return D, Fa, Fb, R, r
+                D, Fb, R = call(Fa, *consts, D, Fb, R)
+                Fa, Fb = Fb, Fa
+            return D, Fa, Fb, R
 
         def cond(state):
-            return jnp.any(state[1] != 0) & (state[4] < cap)
+            Fa = state[1]
+            return jnp.any(Fa[:, : nt[0] + 2] != 0) & (Fa[(0, nt[0] + 2, 0, 0)] < cap)
 
-        init = (D0, Fa0, jnp.zeros(Fshape, jnp.int32), jnp.zeros(B, jnp.int32), jnp.int32(0))
-        D, _, _, rounds, _ = lax.while_loop(cond, body, _peel(body, init, max_rounds))
+        init = (D0, Fa0, jnp.zeros(Fshape_r, jnp.int32), jnp.zeros(B, jnp.int32))
+        D, _, _, rounds = lax.while_loop(cond, body, _peel(body, init, max_rounds))
     else:  # unfused: XLA derives each round's activity from the kernel's flags
         act0 = _spread(jnp.broadcast_to(seed[..., None], seed.shape + (n_sides,)))
         no_any = jnp.zeros((1, 1, 1), jnp.int32)  # per-program activity: not read

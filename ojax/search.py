@@ -81,8 +81,8 @@ __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
 # 100^3 search took 1.99 ms against 2.31 ms with 4, same run), 4 warps, no reload, no
 # grid_members, fused, no cg, packed, batch_fused off, batch_worklist None (cost arrays
 # only), 1024 programs, masked (cost windows gathered from the unpadded costs), bit masks
-# (unfused flags), 2 rounds per host sync for batches, one program per tile (not persistent)
-_TILED_DEFAULTS = (8, 4, False, False, True, False, True, False, None, 1024, True, True, 2, None)
+# (unfused flags), 2 rounds per host sync for batches
+_TILED_DEFAULTS = (8, 4, False, False, True, False, True, False, None, 1024, True, True, 2)
 
 
 @functools.lru_cache(maxsize=256)
@@ -216,10 +216,19 @@ def _shortest_path_jit(
     else:
         hops, buf, reached = backtrack(pred, off, start, goal, found, max_len)
 
+    def finish(hops, buf):  # (path, length, truncated) of a walk of hops + 1 nodes
+        n_nodes = hops + 1
+        length = jnp.where(found, jnp.minimum(n_nodes, max_len), 0).astype(jnp.int32)
+        rows = jnp.arange(max_len)
+        src_row = jnp.clip(length - 1 - rows, 0, max_len - 1)
+        path = jnp.where((rows < length)[:, None], buf[src_row], goal)
+        path = jnp.where(found, path, start).astype(jnp.int32)
+        return path, length, found & (n_nodes > max_len)
+
     def redo(state):
         # The labels travel in the carry and are (formally) changed by the body: otherwise XLA
         # hoists this loop-invariant work out of the loop and runs it even for 0 iterations.
-        d, _, _, _, r = state
+        d, _, _, _, _, r = state
         # the cleaned costs depend on r, so that XLA keeps them in this (rare) loop body
         clean = jnp.where(jnp.isnan(edge_cost) | (r < 0), jnp.inf, edge_cost)
         # tight edge u -> v = u + o: d[v] >= fl(d[u] + cost), evaluated at the destination v
@@ -234,20 +243,15 @@ def _shortest_path_jit(
         )
         hops, buf, _ = backtrack(hop_pred, off, start, goal, found, max_len)
         # ``+ 0 * r`` keeps d loop-variant in XLA's eyes (x * 0.0 is not folded for floats)
-        return d + jnp.zeros((), d.dtype) * r.astype(d.dtype), hops, buf, jnp.asarray(True), r + r2
+        d = d + jnp.zeros((), d.dtype) * r.astype(d.dtype)
+        return (d, *finish(hops, buf), jnp.asarray(True), r + r2)
 
-    _, hops, buf, _, rounds = lax.while_loop(
-        lambda s: ~s[3], redo, (d, hops, buf, reached | ~found, rounds)
-    )
-
-    n_nodes = hops + 1
-    length = jnp.where(found, jnp.minimum(n_nodes, max_len), 0).astype(jnp.int32)
-    rows = jnp.arange(max_len)
-    src_row = jnp.clip(length - 1 - rows, 0, max_len - 1)
-    path = jnp.where((rows < length)[:, None], buf[src_row], goal)
-    path = jnp.where(found, path, start).astype(jnp.int32)
+    # the result is assembled before the fallback's loop (whose test is a host sync), so
+    # that nothing is left to launch after it
+    init = (d, *finish(hops, buf), reached | ~found, rounds)
+    _, path, length, truncated, _, rounds = lax.while_loop(lambda s: ~s[4], redo, init)
     cost = jnp.where(found, cost, jnp.inf)
-    return ShortestPath(cost, path, length, found, found & (n_nodes > max_len), rounds)
+    return ShortestPath(cost, path, length, found, truncated, rounds)
 
 
 @functools.partial(jax.custom_vjp, nondiff_argnums=(4,))

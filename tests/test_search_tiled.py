@@ -242,9 +242,6 @@ def test_kernel_lowers_to_triton_for_cuda(dtype):
     assert "ojax_relax_tiles" in cuda_text(
         functools.partial(own, masked=True), *args, static=(4, 5)
     )
-    # fused rounds on 3 programs striding over the tiles
-    persistent = functools.partial(masked, persistent=3)
-    assert "ojax_relax_tiles" in cuda_text(persistent, *args1, static=(4, 5))
     # the list of active (tile, member) items, strided over 2 programs
     work = functools.partial(own, worklist=True, programs=2)
     assert "ojax_relax_tiles" in cuda_text(work, *args, static=(4, 5))
@@ -316,8 +313,6 @@ def variant_reference():
         {"worklist": True},
         {"masked": True, "fused": True, "packed": True},
         {"worklist": True, "programs": 3, "packed": True, "unroll": 1},
-        {"fused": True, "persistent": 3, "packed": True},
-        {"fused": True, "persistent": 1000, "masked": True},
     ],
 )
 def test_tiled_variants_match_scipy(kw, variant_reference):
@@ -327,7 +322,7 @@ def test_tiled_variants_match_scipy(kw, variant_reference):
     and 2 members with costs of their own, with a heuristic per member: the optimum
     (scipy) at every goal; in the sequential interpreter, where each member's tiles run in
     the same order, the default kernel's labels everywhere and its round counts (3
-    programs striding over the list or the tiles run a member's tiles in another order)."""
+    programs striding over the list run a member's tiles in another order)."""
     offsets, cases, refs = variant_reference
     for (c, S, G, ok, opt), (d0, rounds0) in zip(cases, refs, strict=True):
         d, rounds, _ = _relax_variant(offsets, c, S, G, ok, **kw)
@@ -337,8 +332,7 @@ def test_tiled_variants_match_scipy(kw, variant_reference):
             gb = tuple(np.reshape(G, (-1, 3))[b])
             np.testing.assert_allclose(d[b][gb], ref, rtol=1e-12)
             assert d0[b][gb] == d[b][gb]
-        # (3 persistent programs, each running every third tile, also change the order)
-        if not ON_GPU and "programs" not in kw and kw.get("persistent", 1000) >= 1000:
+        if not ON_GPU and "programs" not in kw:  # sequential tiles: same labels, rounds
             np.testing.assert_array_equal(d, d0)
             np.testing.assert_array_equal(np.asarray(rounds), np.asarray(rounds0))
 

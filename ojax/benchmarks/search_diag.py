@@ -190,12 +190,6 @@ TILED_VARIANTS = {
     "public": ((2, 8, 32), 4) + search._TILED_DEFAULTS,
     "public_u12": ((2, 8, 32), 4, 12) + search._TILED_DEFAULTS[1:],  # rounds per host sync
     "public_u16": ((2, 8, 32), 4, 16) + search._TILED_DEFAULTS[1:],
-    # fused rounds on P programs, each striding over the tiles (activity read in one gather)
-    **{
-        f"public_p{P}": ((2, 8, 32), 4) + search._TILED_DEFAULTS[:-1] + (P,)
-        for P in (264, 528, 1056)
-    },
-    "public_p528_u12": ((2, 8, 32), 4, 12) + search._TILED_DEFAULTS[1:-1] + (528,),
     "masked": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, None, 1024, True),
     "masked_u8": ((2, 8, 32), 4, 8, 4, False, False, True, False, True, False, None, 1024, True),
     "masked_wl": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, True, 1024, True),
