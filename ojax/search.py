@@ -77,12 +77,13 @@ from ojax.design import Array
 
 __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
 
-# tiled engine defaults after (tile, local): unroll 8 (rounds per host sync; on an H100 one
-# 100^3 search took 1.99 ms against 2.31 ms with 4, same run), 4 warps, no reload, no
+# tiled engine defaults after (tile, local): unroll 12 (rounds per host sync; on H100s one
+# 100^3 search took 1.95 ms against 2.12 ms with 8 and 2.08 with 16 in one run, 2.05 against
+# 2.18 (8) and 2.09 (16) in another; 8 had beaten 4 by 2.31 to 1.99 ms), 4 warps, no reload, no
 # grid_members, fused, no cg, packed, batch_fused off, batch_worklist None (cost arrays
 # only), 1024 programs, masked (cost windows gathered from the unpadded costs), bit masks
 # (unfused flags), 2 rounds per host sync for batches
-_TILED_DEFAULTS = (8, 4, False, False, True, False, True, False, None, 1024, True, True, 2)
+_TILED_DEFAULTS = (12, 4, False, False, True, False, True, False, None, 1024, True, True, 2)
 
 
 @functools.lru_cache(maxsize=256)
@@ -368,7 +369,7 @@ def shortest_path(
         tile: cells per axis of a tile (static, ``engine="tiled"``; powers of two,
             default (2, 8, 32), the fastest measured on an H100 and an H200). The
             tiled engine runs one search in fused rounds (each tile program reads the
-            previous round's side flags itself: one kernel launch per round, 8 rounds
+            previous round's side flags itself: one kernel launch per round, 12 rounds
             per host synchronisation) and a batch in unfused rounds (pairs: a member
             loop in each tile's program; cost arrays: a work list of the active (tile,
             member) items on 1 024 programs; 2 rounds per synchronisation), the faster

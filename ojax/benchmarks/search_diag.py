@@ -188,7 +188,8 @@ TILED_VARIANTS = {
     "nowl": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, False),
     # the public call's engine on a GPU (tile and local sweeps are shortest_path's defaults)
     "public": ((2, 8, 32), 4) + search._TILED_DEFAULTS,
-    "public_u12": ((2, 8, 32), 4, 12) + search._TILED_DEFAULTS[1:],  # rounds per host sync
+    "public_u8": ((2, 8, 32), 4, 8) + search._TILED_DEFAULTS[1:],  # rounds per host sync
+    "public_u12": ((2, 8, 32), 4, 12) + search._TILED_DEFAULTS[1:],
     "public_u16": ((2, 8, 32), 4, 16) + search._TILED_DEFAULTS[1:],
     "masked": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, None, 1024, True),
     "masked_u8": ((2, 8, 32), 4, 8, 4, False, False, True, False, True, False, None, 1024, True),
