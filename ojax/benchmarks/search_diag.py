@@ -316,7 +316,9 @@ def tiled(argv) -> dict:
     after ``seconds``; the batches and read-back use the named variants (default base).
     Flags among the names: ``noreadback``, ``nobatch`` (skip those sections), ``profile``
     (the first named variant's relaxation timed against a cap on its rounds: the cost of
-    each group of rounds), ``variants=a,b`` (the single-search variants to time)."""
+    each group of rounds), ``hlo`` (write each single search's optimized module and count
+    its kernels), ``trace`` (each single search's device timeline, :func:`_trace`),
+    ``variants=a,b`` (the single-search variants to time)."""
     from ojax import _tiled
     from ojax.chunkstore import save_json_atomic
 
