@@ -315,11 +315,13 @@ def _round_kernel(
     return kernel
 
 
-def _peel(body, init, max_rounds):
+def _peel(body, init, max_rounds, interpret):
     """The loop's first trip, run before the loop (so its test before that trip, always
-    true for a valid start, costs no host sync: about 42 us on an H100) when the rounds are
-    not capped. An invalid start then runs ``unroll`` idle rounds (nothing is active)."""
-    return body(init) if max_rounds is None else init
+    true for a valid start, costs no host sync: about 33-42 us on an H100) when the rounds
+    are not capped, on a GPU. An invalid start then runs ``unroll`` idle rounds (nothing is
+    active). Not in the interpreter: a loop test costs nothing there, and the peeled trip
+    would be a second inlined copy of every unrolled round to compile."""
+    return body(init) if max_rounds is None and not interpret else init
 
 
 def relax_tiled(
@@ -362,7 +364,8 @@ def relax_tiled(
         local: static Gauss-Seidel sweeps per active tile and round.
         unroll: static rounds per loop iteration (one host sync each on a GPU; a round
             with no active tile only launches the kernel). The first iteration runs
-            before the loop (:func:`_peel`), so at least ``unroll`` rounds run.
+            before the loop (:func:`_peel`), so at least ``unroll`` rounds run. At most 4
+            in the interpreter (the CPU, tests: compile time grows with it).
         num_warps: static Triton warps per tile.
         interpret: run the kernel in Pallas's interpreter (default: on the CPU).
         reload: static; read the cost windows in every sweep (from the caches) instead
@@ -400,6 +403,8 @@ def relax_tiled(
     """
     if interpret is None:
         interpret = jax.default_backend() == "cpu"
+    if interpret:  # tests: each unrolled round is an inlined copy of the interpreted kernel
+        unroll = min(int(unroll), 4)  # (to compile); host syncs cost nothing on the CPU
     batched = jnp.ndim(start) == 2
     start = jnp.asarray(start, jnp.int32).reshape(-1, 3)
     goal = jnp.asarray(goal, jnp.int32).reshape(-1, 3)
@@ -494,7 +499,7 @@ def relax_tiled(
             return jnp.any(Fa[:, : nt[0] + 2] != 0) & (Fa[(0, nt[0] + 2, 0, 0)] < cap)
 
         init = (D0, Fa0, jnp.zeros(Fshape_r, jnp.int32), jnp.zeros(B, jnp.int32))
-        D, _, _, rounds = lax.while_loop(cond, body, _peel(body, init, max_rounds))
+        D, _, _, rounds = lax.while_loop(cond, body, _peel(body, init, max_rounds, interpret))
     else:  # unfused: XLA derives each round's activity from the kernel's flags
         act0 = _spread(jnp.broadcast_to(seed[..., None], seed.shape + (n_sides,)))
         no_any = jnp.zeros((1, 1, 1), jnp.int32)  # per-program activity: not read
@@ -521,7 +526,7 @@ def relax_tiled(
             return jnp.any(state[1] != 0) & jnp.all(state[2] < cap)
 
         init = (D0, act0, jnp.zeros(B, jnp.int32))
-        D, _, rounds = lax.while_loop(cond, body, _peel(body, init, max_rounds))
+        D, _, rounds = lax.while_loop(cond, body, _peel(body, init, max_rounds, interpret))
     pred = _tight_predecessors(D, cost_p, shape, offsets)
     labels = D[(slice(None),) + tuple(slice(1, 1 + n) for n in shape)]
     if not batched:
