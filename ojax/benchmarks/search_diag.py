@@ -22,7 +22,7 @@ import numpy as np
 from jax import lax
 
 import ojax  # noqa: E402
-from ojax import search  # noqa: E402
+from ojax import _tiled, search  # noqa: E402
 from ojax._inputs import _check_flags  # noqa: E402
 from ojax.benchmarks import search as bs  # noqa: E402
 
@@ -189,7 +189,7 @@ TILED_VARIANTS = {
     # the public call's engine on a GPU (tile and local sweeps are shortest_path's defaults)
     "public": ((2, 8, 32), 4) + search._TILED_DEFAULTS,
     "public_u8": ((2, 8, 32), 4, 8) + search._TILED_DEFAULTS[1:],  # rounds per host sync
-    "public_u12": ((2, 8, 32), 4, 12) + search._TILED_DEFAULTS[1:],
+    "public_u12": ((2, 8, 32), 4, 12) + search._TILED_DEFAULTS[1:],  # = public (the default)
     "public_u16": ((2, 8, 32), 4, 16) + search._TILED_DEFAULTS[1:],
     "masked": ((2, 8, 32), 4, 4, 4, False, False, True, False, True, False, None, 1024, True),
     "masked_u8": ((2, 8, 32), 4, 8, 4, False, False, True, False, True, False, None, 1024, True),
@@ -288,8 +288,6 @@ def _trace(fn, calls: int = 3) -> dict:
 def _full_variant(v) -> tuple:
     """Variant ``v`` with every engine option, padded with the options' defaults; a short
     variant (no batch_fused entry) batches as it runs alone: batch_fused = its fused."""
-    from ojax import _tiled
-
     at = _tiled._OPTIONS.index
     full = list(v) + list(_tiled._OPTION_DEFAULTS[len(v) :])
     if len(v) <= at("batch_fused"):
@@ -300,8 +298,6 @@ def _full_variant(v) -> tuple:
 def _set_option(v, name, value) -> tuple:
     """:func:`_full_variant` of ``v`` with engine option ``name`` set to ``value``. Another
     option is another engine tuple, so another trace (no cached trace is reused)."""
-    from ojax import _tiled
-
     full = list(_full_variant(v))
     full[_tiled._OPTIONS.index(name)] = value
     return tuple(full)
@@ -319,7 +315,6 @@ def tiled(argv) -> dict:
     each group of rounds), ``hlo`` (write each single search's optimized module and count
     its kernels), ``trace`` (each single search's device timeline, :func:`_trace`),
     ``variants=a,b`` (the single-search variants to time)."""
-    from ojax import _tiled
     from ojax.chunkstore import save_json_atomic
 
     t_end = time.time() + (float(argv[3]) if len(argv) > 3 else 400)
