@@ -21,11 +21,11 @@ from ojax.mjx.mjcf import MODES, robot_mjcf
 def _write_mjcf(path: Path, mode: str) -> dict:
     import mujoco
 
-    from ojax.mjx.studies import _write_text
+    from ojax.chunkstore import save_text_atomic
 
     xml = robot_mjcf(ArmDesign(), CrawlDesign(), mode=mode)
     m = mujoco.MjModel.from_xml_string(xml)  # fail here rather than in the viewer
-    _write_text(Path(path), xml)
+    save_text_atomic(Path(path), xml)
     info = dict(
         path=str(path), mode=mode, nbody=m.nbody, njnt=m.njnt, ngeom=m.ngeom,
         npair=m.npair, neq=m.neq, nu=m.nu, mass_kg=float(m.body_subtreemass[0]),
