@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ojax.commands.gait import run
+from ojax.cli.gait import run
 
 
 def main() -> None:

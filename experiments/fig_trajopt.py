@@ -23,8 +23,8 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import ojax  # noqa: E402
-from ojax.cli import main as ojax_main  # noqa: E402
-from ojax.cli import write_json_atomic as write_json  # noqa: E402
+from ojax.cli.main import main as ojax_main  # noqa: E402
+from ojax.sweep import save_json_atomic  # noqa: E402
 
 
 def grid_study(ns, K, steps) -> list:
@@ -56,11 +56,11 @@ def fd_check(K, steps) -> dict:
     cfg = ojax.trajopt_config(K=K, steps=steps)
     r = ojax.optimize_gait(d, None, steps, K=K, fluid=f)
     for _ in range(3):
-        r = ojax.codesign.reoptimize(r.coef, d, f, cfg, lbfgs_steps=100)
+        r = ojax.swim.codesign.reoptimize(r.coef, d, f, cfg, lbfgs_steps=100)
     g = ojax.design_gradient(r.coef, d, f, cfg)
-    fd = ojax.codesign.finite_difference_check(r.coef, d, f, cfg, lbfgs_steps=100)
+    fd = ojax.swim.codesign.finite_difference_check(r.coef, d, f, cfg, lbfgs_steps=100)
     out = {"grad_norm_at_optimum": float(r.grad_norm), "fields": {}}
-    for k in ojax.codesign.DESIGN_FIELDS:
+    for k in ojax.swim.codesign.DESIGN_FIELDS:
         env, ift = float(getattr(g.d_objective, k)), float(getattr(g.d_value, k))
         out["fields"][k] = {
             "envelope_dPhi": env,
@@ -89,7 +89,7 @@ def main():
         "grid_study": grid_study([9, 15] if a.quick else [11, 21, 31], K, steps),
         "codesign_fd_check_float64": fd_check(K, steps),
     }
-    write_json(out / "fig_trajopt_extra.json", res)
+    save_json_atomic(out / "fig_trajopt_extra.json", res)
     print(f"wrote {out / 'fig_trajopt_extra.json'}")
     return 0
 

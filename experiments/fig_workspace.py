@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from ojax.cli import main as ojax_main
+from ojax.cli.main import main as ojax_main
 
 
 def main(argv=None) -> int:

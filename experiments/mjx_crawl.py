@@ -11,12 +11,12 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 from pathlib import Path
 
-from ojax.mjx.studies import crawl_study
+from ojax.cli.studies import crawl_study
+from ojax.crawl import Actuation
+from ojax.sweep import save_json_atomic
 
 
 def main() -> int:
@@ -25,13 +25,12 @@ def main() -> int:
     p.add_argument("--quick", action="store_true", help="3 x 3 friction grid, 2 cycles")
     p.add_argument("--theta0", type=float, default=0.1, help="least bent body angle (rad)")
     p.add_argument("--theta1", type=float, default=0.5, help="most bent body angle (rad)")
+    p.add_argument("--period", type=float, default=1.0, help="cycle period (s)")
     a = p.parse_args()
-    res = crawl_study(Path(a.out), quick=a.quick, theta0=a.theta0, theta1=a.theta1)
+    actuation = Actuation(theta0=a.theta0, theta1=a.theta1, period=a.period)
+    res = crawl_study(Path(a.out), quick=a.quick, actuation=actuation)
     print((Path(a.out) / "crawl_stride.md").read_text())
-    path = Path(a.out) / "crawl_metrics.json"
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(res, indent=2))
-    os.replace(tmp, path)
+    path = save_json_atomic(Path(a.out) / "crawl_metrics.json", res)
     print(f"wrote {path}")
     return 0
 

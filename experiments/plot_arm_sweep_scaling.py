@@ -15,7 +15,7 @@ import re
 
 import numpy as np
 
-from ojax.plots import plt, save_figure
+from ojax.viz.common import plt, save_figure
 
 
 def main(argv=None) -> int:

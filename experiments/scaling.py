@@ -20,8 +20,8 @@ import jax
 import numpy as np
 
 import ojax
-from ojax.benchmarks import machine
-from ojax.chunkstore import save_json_atomic
+from benchmarks import machine
+from ojax.sweep.store import save_json_atomic
 
 
 def _time_sweep(fn, designs, mesh, chunk, batch_size=None):

@@ -1,21 +1,43 @@
 """ojax: a differentiable JAX simulator of a multi-locomotion origami robot.
 
-Public surface. Every function is pure, jit- and vmap-compatible, SI units inside.
+The public surface: every name below is a contract. Every function is pure, jit- and
+vmap-compatible, SI units inside (m, rad, kg, N, s). The subpackages are namespaces too:
+
+- :mod:`ojax.design`: the design pytrees (``ArmDesign``, ``CrawlDesign``, ``Fluid``);
+- :mod:`ojax.arm`: Kresling towers (Eq. 18), DH kinematics (Eqs. 19-21), joint space, thrust;
+- :mod:`ojax.crawl`: the crawling model (Eqs. 5-17, Fig. 6), its sweep and refinement;
+- :mod:`ojax.swim`: paddle dynamics, strokes, the A* gait planner, trajectory optimization;
+- :mod:`ojax.search`: generic exact grid shortest paths (no robot in it);
+- :mod:`ojax.sweep`: the chunked, sharded, resumable sweep runner and its chunk store;
+- :mod:`ojax.numerics`: the bracketed root finder;
+- :mod:`ojax.mjx`: the MuJoCo MJX model of the robot (contact checks, rollouts);
+- :mod:`ojax.viz` and :mod:`ojax.cli`: figures and the ``ojax`` console script.
 """
 
-from ojax.arm_sweep import (
-    ARM_SWEEP_SCHEMA,
-    ArmSweep,
-    ArmSweepRow,
-    arm_design_feasible,
-    arm_sweep_metrics,
-    run_arm_sweep,
-    sample_arm_designs,
+from ojax.arm.hydro import paddle_normal, projected_area, thrust
+from ojax.arm.joint_space import Workspace, joint_axes, workspace
+from ojax.arm.kinematics import (
+    ArmJoints,
+    arm_dh_table,
+    arm_fk,
+    arm_fk_dh,
+    arm_joints,
+    dh_transform,
+    fk_from_dh_table,
 )
-from ojax.chunkstore import ChunkStore
-from ojax.codesign import DesignGradient, DesignLoopResult, design_gradient, improve_design
-from ojax.config import Param, load_config, validate_config
-from ojax.crawl import (
+from ojax.arm.kresling import circumradius, tower_feasible, tower_height, tower_height_squared
+from ojax.crawl.dynamics import (
+    Actuation,
+    CrawlCycle,
+    CrawlObjectives,
+    GroundReaction,
+    actuation_profile,
+    crawl_cycle,
+    crawl_objectives,
+    ground_reaction_forces,
+)
+from ojax.crawl.forces import Fig6Forces, fig6_forces
+from ojax.crawl.geometry import (
     BodyState,
     HalfCycle,
     LegEquivalent,
@@ -25,17 +47,8 @@ from ojax.crawl import (
     half_cycle_displacement,
     leg_equivalent,
 )
-from ojax.crawl_dynamics import (
-    CrawlCycle,
-    CrawlObjectives,
-    GroundReaction,
-    actuation_profile,
-    crawl_cycle,
-    crawl_objectives,
-    ground_reaction_forces,
-)
-from ojax.crawl_refine import Refinement, refine_designs
-from ojax.crawl_sweep import (
+from ojax.crawl.refine import Refinement, refine_designs
+from ojax.crawl.sweep import (
     SWEEP_HI,
     SWEEP_LO,
     CrawlSweep,
@@ -44,18 +57,6 @@ from ojax.crawl_sweep import (
     run_crawl_sweep,
 )
 from ojax.design import ArmDesign, CrawlDesign, Fluid, derive_theta_int
-from ojax.gait import Cycle, GaitPlan, Stroke, gait_edge_costs, plan_gait
-from ojax.hydro import paddle_normal, projected_area, thrust
-from ojax.kinematics import (
-    ArmJoints,
-    arm_dh_table,
-    arm_fk,
-    arm_fk_dh,
-    arm_joints,
-    dh_transform,
-    fk_from_dh_table,
-)
-from ojax.kresling import circumradius, tower_feasible, tower_height, tower_height_squared
 from ojax.mjx import (  # MuJoCo MJX model: checks and rollouts, not gradients
     ContactReport,
     CrawlRollout,
@@ -67,9 +68,10 @@ from ojax.mjx import (  # MuJoCo MJX model: checks and rollouts, not gradients
     robot_mjcf,
     swim_rollout,
 )
-from ojax.rootfind import RootResult, bracketed_root
+from ojax.numerics.rootfind import RootResult, bracketed_root
 from ojax.search import ShortestPath, grid_offsets, shortest_path
-from ojax.sweep import (
+from ojax.sweep.config import Param, load_config, validate_config
+from ojax.sweep.runner import (
     SweepResult,
     make_mesh,
     pareto_mask,
@@ -77,29 +79,18 @@ from ojax.sweep import (
     save_npz_atomic,
     uniform_batch,
 )
-from ojax.swim_dynamics import (
-    CycleMetrics,
-    PaddleState,
-    cycle_metrics,
-    paddle_force,
-    paddle_state,
-    polyline_metrics,
+from ojax.sweep.store import ChunkStore
+from ojax.swim.arm_sweep import (
+    ARM_SWEEP_SCHEMA,
+    ArmSweep,
+    ArmSweepRow,
+    arm_design_feasible,
+    arm_sweep_metrics,
+    run_arm_sweep,
+    sample_arm_designs,
 )
-from ojax.trajectory import JointTrajectory, fourier_basis, time_grid
-from ojax.trajectory import evaluate as evaluate_trajectory
-from ojax.trajectory import fit as fit_trajectory
-from ojax.trajectory import from_path as trajectory_from_path
-from ojax.trajectory import random_coef as random_trajectory
-from ojax.trajopt import (
-    Pin,
-    TrajOptConfig,
-    TrajOptResult,
-    make_pin,
-    optimize_gait,
-    optimize_gait_batch,
-)
-from ojax.trajopt import make_config as trajopt_config
-from ojax.trajopt_compare import (
+from ojax.swim.codesign import DesignGradient, DesignLoopResult, design_gradient, improve_design
+from ojax.swim.compare import (
     Comparison,
     compare_with_astar,
     comparison_table,
@@ -107,7 +98,29 @@ from ojax.trajopt_compare import (
     gait_end_point,
     stroke_endpoints,
 )
-from ojax.trajopt_compare import seed_path as trajopt_seed_path
-from ojax.workspace import Workspace, joint_axes, workspace
+from ojax.swim.compare import seed_path as trajopt_seed_path
+from ojax.swim.gait import Cycle, GaitPlan, Stroke, gait_edge_costs, plan_gait
+from ojax.swim.paddle import (
+    CycleMetrics,
+    PaddleState,
+    cycle_metrics,
+    paddle_force,
+    paddle_state,
+    polyline_metrics,
+)
+from ojax.swim.trajectory import JointTrajectory, fourier_basis, time_grid
+from ojax.swim.trajectory import evaluate as evaluate_trajectory
+from ojax.swim.trajectory import fit as fit_trajectory
+from ojax.swim.trajectory import from_path as trajectory_from_path
+from ojax.swim.trajectory import random_coef as random_trajectory
+from ojax.swim.trajopt import (
+    Pin,
+    TrajOptConfig,
+    TrajOptResult,
+    make_pin,
+    optimize_gait,
+    optimize_gait_batch,
+)
+from ojax.swim.trajopt import make_config as trajopt_config
 
 __version__ = "0.1.0"

@@ -1,5 +1,5 @@
 import sys
 
-from ojax.cli import main
+from ojax.cli.main import main
 
 sys.exit(main())

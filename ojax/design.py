@@ -48,9 +48,23 @@ def derive_theta_int(a: float, b: float, n: int, panel_angle: float = PANEL_ANGL
     return 2.0 * math.asin(chord / (2.0 * R))
 
 
-def _f32(x):
-    """A float32 default: a hashable NumPy scalar for scalars, an array otherwise."""
-    return np.float32(x) if np.ndim(x) == 0 else np.asarray(x, dtype=np.float32)
+def default_float():
+    """JAX's default float dtype now: float64 under ``jax_enable_x64``, else float32."""
+    return np.dtype(jax.dtypes.canonicalize_dtype(jnp.float64))
+
+
+def _default(x):
+    """A field default in JAX's default float dtype, read when a design is constructed.
+
+    A hashable NumPy scalar for scalars, an array otherwise. Designs built under
+    ``jax_enable_x64`` hold float64 leaves (Eq. 18 to round-off), float32 ones otherwise.
+    """
+    dt = default_float()
+    return dt.type(x) if np.ndim(x) == 0 else np.asarray(x, dtype=dt)
+
+
+def _field(x):
+    return dataclasses.field(default_factory=lambda: _default(x))
 
 
 _N_DEFAULT = 4
@@ -75,6 +89,7 @@ def _create(cls, defaults, dtype, fields, static):
     unknown = set(fields) - set(defaults) - set(static)
     if unknown:
         raise ValueError(f"unknown field(s) {sorted(unknown)}; valid: {sorted(defaults)}")
+    dtype = default_float() if dtype is None else dtype
     vals = {k: jnp.asarray(fields.get(k, v), dtype) for k, v in defaults.items()}
     return cls(**vals, **{k: fields[k] for k in static if k in fields})
 
@@ -109,23 +124,25 @@ class ArmDesign(_Leaves):
         n: polygon sides (static topology); n = 4 reproduces theta_int ~ 7 deg.
     """
 
-    a: Array = _f32(ARM_DEFAULTS["a"])
-    b: Array = _f32(ARM_DEFAULTS["b"])
-    L_s: Array = _f32(ARM_DEFAULTS["L_s"])
-    L_p: Array = _f32(ARM_DEFAULTS["L_p"])
-    theta_int: Array = _f32(ARM_DEFAULTS["theta_int"])
-    q_min: Array = dataclasses.field(default_factory=lambda: _f32(ARM_DEFAULTS["q_min"]))
-    q_max: Array = dataclasses.field(default_factory=lambda: _f32(ARM_DEFAULTS["q_max"]))
-    plate_area: Array = _f32(ARM_DEFAULTS["plate_area"])
+    a: Array = _field(ARM_DEFAULTS["a"])
+    b: Array = _field(ARM_DEFAULTS["b"])
+    L_s: Array = _field(ARM_DEFAULTS["L_s"])
+    L_p: Array = _field(ARM_DEFAULTS["L_p"])
+    theta_int: Array = _field(ARM_DEFAULTS["theta_int"])
+    q_min: Array = _field(ARM_DEFAULTS["q_min"])
+    q_max: Array = _field(ARM_DEFAULTS["q_max"])
+    plate_area: Array = _field(ARM_DEFAULTS["plate_area"])
     n: int = dataclasses.field(default=_N_DEFAULT, metadata=dict(static=True))
 
     @classmethod
-    def create(cls, dtype=jnp.float32, **fields) -> ArmDesign:
+    def create(cls, dtype=None, **fields) -> ArmDesign:
         """A design whose leaves are ``dtype`` arrays built from exact values.
 
-        Unset fields take :data:`ARM_DEFAULTS` (so ``create(dtype=jnp.float64)`` has the
-        exact decimal defaults, unlike ``ArmDesign().astype(jnp.float64)``, which widens
-        the float32 roundings). Does not validate: call :meth:`validate`.
+        Unset fields take :data:`ARM_DEFAULTS`. ``dtype`` defaults to JAX's default float
+        dtype (as does ``ArmDesign()``); ``create(dtype=jnp.float64)`` has the exact decimal
+        defaults in float64 whatever the x64 flag says, unlike
+        ``ArmDesign().astype(jnp.float64)`` of a float32 design, which widens the float32
+        roundings. Does not validate: call :meth:`validate`.
         """
         return _create(cls, ARM_DEFAULTS, dtype, fields, static=("n",))
 
@@ -198,12 +215,12 @@ class Fluid(_Leaves):
         V: constant relative stroke speed (m/s) of the paper's model; default 0.1.
     """
 
-    rho: Array = _f32(FLUID_DEFAULTS["rho"])
-    C_d: Array = _f32(FLUID_DEFAULTS["C_d"])
-    V: Array = _f32(FLUID_DEFAULTS["V"])
+    rho: Array = _field(FLUID_DEFAULTS["rho"])
+    C_d: Array = _field(FLUID_DEFAULTS["C_d"])
+    V: Array = _field(FLUID_DEFAULTS["V"])
 
     @classmethod
-    def create(cls, dtype=jnp.float32, **fields) -> Fluid:
+    def create(cls, dtype=None, **fields) -> Fluid:
         """A fluid whose leaves are ``dtype`` arrays from exact values (see ArmDesign.create)."""
         return _create(cls, FLUID_DEFAULTS, dtype, fields, static=())
 
@@ -256,20 +273,20 @@ class CrawlDesign(_Leaves):
             Defaults 0.2 (toe) and 0.5 (sole), inside the paper's {0.1, ..., 0.5}.
     """
 
-    h_f: Array = _f32(0.015)
-    H_f: Array = _f32(0.012)
-    b_f: Array = _f32(0.012)
-    r_f: Array = _f32(0.005)
-    h_r: Array = _f32(0.015)
-    H_r: Array = _f32(0.012)
-    b_r: Array = _f32(0.012)
-    r_r: Array = _f32(0.005)
-    L: Array = _f32(0.060)
-    mass: Array = _f32(0.1)
-    mu_toe_f: Array = _f32(0.2)
-    mu_sole_f: Array = _f32(0.5)
-    mu_toe_r: Array = _f32(0.2)
-    mu_sole_r: Array = _f32(0.5)
+    h_f: Array = _field(0.015)
+    H_f: Array = _field(0.012)
+    b_f: Array = _field(0.012)
+    r_f: Array = _field(0.005)
+    h_r: Array = _field(0.015)
+    H_r: Array = _field(0.012)
+    b_r: Array = _field(0.012)
+    r_r: Array = _field(0.005)
+    L: Array = _field(0.060)
+    mass: Array = _field(0.1)
+    mu_toe_f: Array = _field(0.2)
+    mu_sole_f: Array = _field(0.5)
+    mu_toe_r: Array = _field(0.2)
+    mu_sole_r: Array = _field(0.5)
 
     def validate(self) -> CrawlDesign:
         """Check the design outside ``jit``; return ``self`` or raise ``ValueError``.

@@ -24,11 +24,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+#: Default margin (m) up to which gaps are reported exactly.
+from ojax.arm.joint_space import workspace
+from ojax.arm.kresling import tower_height
 from ojax.design import ArmDesign, CrawlDesign
-from ojax.kresling import tower_height
 from ojax.mjx.mjcf import CATEGORIES, robot_mjcf
 
-#: Default margin (m) up to which gaps are reported exactly.
 DEFAULT_MARGIN = 0.02
 
 
@@ -114,8 +115,11 @@ def _distances(mx, qpos0, q, s, hinge_adr, slide_adr, category, margin, n_cat: i
 
 
 def _bucket(B: int) -> int:
-    """Smallest of 64, 512, 4096 (then multiples of 4096) that holds B configurations."""
-    for size in (64, 512, 4096):
+    """Smallest of 512, 4096 (then multiples of 4096) that holds B configurations.
+
+    Gaits, node grids and single configurations of up to 512 share one compiled check.
+    """
+    for size in (512, 4096):
         if B <= size:
             return size
     return -(-B // 4096) * 4096
@@ -214,7 +218,6 @@ def contact_node_mask(
     Returns:
         NumPy bool array (n^3,): True where the node collides.
     """
-    from ojax.workspace import workspace
 
     arm = ArmDesign() if arm is None else arm
     if not isinstance(n, int | np.integer) or n < 2:

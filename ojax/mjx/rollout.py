@@ -1,8 +1,8 @@
 """MJX rollouts of the robot: crawling on a floor and swimming with blade-element paddles.
 
 Crawling (mode ``"crawl"`` of :func:`ojax.robot_mjcf`): position actuators bend the body
-with the actuation profile of the crawling model (:func:`ojax.actuation_profile`,
-``theta0 -> theta1 -> theta0`` per cycle), after a smooth ramp ``0 -> theta0``. The batch
+with the actuation profile of the crawling model (:class:`ojax.crawl.Actuation`,
+``theta0 -> theta1 -> theta0`` per period), after a smooth ramp ``0 -> theta0``. The batch
 axis is the toe and sole friction (``mu_toe``, ``mu_sole``, both feet alike): the pair
 frictions of the MJX model are vmapped.
 
@@ -27,12 +27,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ojax.arm.kresling import tower_height
+from ojax.crawl.dynamics import DEFAULT_ACTUATION, Actuation, actuation_profile, crawl_cycle
 from ojax.design import ArmDesign, CrawlDesign, Fluid
-from ojax.kresling import tower_height
 from ojax.mjx.mjcf import BODY_RADIUS, N_SEG, robot_mjcf
 
 #: Drag coefficient of the body moving along its axis (blunt cylinder), MODEL.md.
 C_BODY = 1.0
+#: Largest body angle (rad) that the MJX crawl rollouts accept (below the model's 1.5).
+MJX_THETA_MAX = 1.2
 #: The foot geoms whose floor pairs carry the toe / sole friction in mode "crawl".
 FOOT_PAIRS = ("toe_f", "sole_f", "toe_r", "sole_r")
 
@@ -48,14 +51,14 @@ def bend_ctrl(theta):
     return jnp.stack([b, e, b, e], axis=-1)
 
 
-def crawl_theta_schedule(theta0, theta1, period, n_cycles, settle, timestep):
+def crawl_theta_schedule(actuation: Actuation, n_cycles, settle, timestep):
     """Body angle per step (n_steps,): ramp 0 -> theta0 over ``settle`` s, then cycles.
 
-    The cycles are :func:`ojax.actuation_profile` sampled at the step rate (``n_half =
-    round(period / (2 timestep))``). Returns ``(theta, n_settle, n_cycle)``.
+    The cycles are the actuation's profile (theta0, theta1, period) sampled at the step
+    rate: ``n_half = round(period / (2 timestep))`` replaces ``actuation.n_half``.
+    Returns ``(theta, n_settle, n_cycle)``.
     """
-    from ojax.crawl_dynamics import actuation_profile
-
+    theta0, theta1, period = actuation.theta0, actuation.theta1, actuation.period
     n_half = max(1, int(round(period / (2.0 * timestep))))
     n_settle = max(1, int(round(settle / timestep)))
     ramp = theta0 * 0.5 * (1.0 - np.cos(np.pi * np.arange(1, n_settle + 1) / n_settle))
@@ -115,7 +118,7 @@ def _crawl_scan(mx, pair_friction, ctrl):
     return jax.vmap(one)(pair_friction)
 
 
-def _crawl_setup(crawl, arm, mu_toe, mu_sole, theta0, theta1, period, n_cycles, settle, dt):
+def _crawl_setup(crawl, arm, mu_toe, mu_sole, actuation: Actuation, n_cycles, settle, dt):
     crawl = CrawlDesign() if crawl is None else crawl
     arm = ArmDesign() if arm is None else arm
     mu_toe = np.atleast_1d(np.asarray(mu_toe, np.float64))
@@ -126,13 +129,17 @@ def _crawl_setup(crawl, arm, mu_toe, mu_sole, theta0, theta1, period, n_cycles, 
     for name, v in (("mu_toe", mu_toe), ("mu_sole", mu_sole)):
         if np.any(~np.isfinite(v)) or np.any(v <= 0) or np.any(v > 2):
             raise ValueError(f"{name} must lie in (0, 2] (friction coefficient), got {v}")
-    if not (0 <= theta0 < theta1 < 1.2):
-        raise ValueError(f"need 0 <= theta0 < theta1 < 1.2 rad, got {theta0}, {theta1}")
-    if not period > 0 or not settle > 0 or not dt > 0:
-        raise ValueError("period, settle and timestep must be > 0 (s)")
+    actuation.validate()
+    if not actuation.theta1 < MJX_THETA_MAX:
+        raise ValueError(
+            f"theta1 must be below {MJX_THETA_MAX} rad in MJX, got {actuation.theta1} "
+            f"(need 0 <= theta0 < theta1 < {MJX_THETA_MAX})"
+        )
+    if not settle > 0 or not dt > 0:
+        raise ValueError("settle and timestep must be > 0 (s)")
     if not isinstance(n_cycles, int | np.integer) or n_cycles < 1:
         raise ValueError(f"n_cycles must be an integer >= 1, got {n_cycles!r}")
-    th, n_settle, n_cycle = crawl_theta_schedule(theta0, theta1, period, n_cycles, settle, dt)
+    th, n_settle, n_cycle = crawl_theta_schedule(actuation, n_cycles, settle, dt)
     m, mx = _model(robot_mjcf(arm, crawl, mode="crawl", timestep=dt))
     pf = np.broadcast_to(m.pair_friction, (mu_toe.shape[0],) + m.pair_friction.shape).copy()
     for p in range(m.npair):
@@ -150,9 +157,7 @@ def crawl_rollout(
     crawl: CrawlDesign | None = None,
     arm: ArmDesign | None = None,
     *,
-    theta0: float = 0.1,
-    theta1: float = 0.5,
-    period: float = 1.0,
+    actuation: Actuation = DEFAULT_ACTUATION,
     n_cycles: int = 3,
     settle: float = 0.3,
     timestep: float = 0.002,
@@ -163,8 +168,10 @@ def crawl_rollout(
         mu_toe, mu_sole: scalars or (B,) friction coefficients in (0, 2], both feet.
         crawl: :class:`~ojax.CrawlDesign` (geometry and mass; its frictions are replaced).
         arm: :class:`~ojax.ArmDesign` (rigid arms at q = 0).
-        theta0, theta1: body angles of the actuation profile (rad), 0 <= theta0 < theta1.
-        period: duration of one bend-unbend cycle (s).
+        actuation: :class:`ojax.crawl.Actuation`: body angles ``0 <= theta0 < theta1 <
+            1.2`` rad and the duration of one bend-unbend cycle (s); its ``n_half`` is
+            not used (the profile is sampled at the step rate, see
+            :func:`crawl_theta_schedule`).
         n_cycles: number of cycles (>= 1).
         settle: duration of the ramp 0 -> theta0 before the first cycle (s).
         timestep: MuJoCo step (s).
@@ -174,12 +181,14 @@ def crawl_rollout(
 
     Example:
         >>> import ojax.mjx as om
-        >>> r = om.crawl_rollout([0.2], [0.5], n_cycles=1, period=0.5)  # doctest: +SKIP
+        >>> from ojax.crawl import Actuation
+        >>> a = Actuation(period=0.5)
+        >>> r = om.crawl_rollout([0.2], [0.5], n_cycles=1, actuation=a)  # doctest: +SKIP
         >>> float(r.stride[0]) > 0  # doctest: +SKIP
         True
     """
     m, mx, pf, ctrl, th, n_settle, n_cycle, mu_toe, mu_sole = _crawl_setup(
-        crawl, arm, mu_toe, mu_sole, theta0, theta1, period, n_cycles, settle, timestep
+        crawl, arm, mu_toe, mu_sole, actuation, n_cycles, settle, timestep
     )
     dtype = jnp.asarray(mx.qpos0).dtype
     qs = _crawl_scan(mx, jnp.asarray(pf, dtype), jnp.asarray(ctrl, dtype))  # (B, n, 3)
@@ -201,7 +210,18 @@ def crawl_rollout(
     )
 
 
-def crawl_rollout_c(mu_toe: float, mu_sole: float, crawl=None, arm=None, *, n_steps=None, **kw):
+def crawl_rollout_c(
+    mu_toe: float,
+    mu_sole: float,
+    crawl=None,
+    arm=None,
+    *,
+    n_steps=None,
+    actuation: Actuation = DEFAULT_ACTUATION,
+    n_cycles: int = 3,
+    settle: float = 0.3,
+    timestep: float = 0.002,
+):
     """The same crawl rollout as :func:`crawl_rollout` with C MuJoCo (``mujoco.mj_step``).
 
     One friction setting (scalars). Returns (n_steps, 3) torso positions (m), float64;
@@ -209,12 +229,9 @@ def crawl_rollout_c(mu_toe: float, mu_sole: float, crawl=None, arm=None, *, n_st
     """
     import mujoco
 
-    args = dict(theta0=0.1, theta1=0.5, period=1.0, n_cycles=3, settle=0.3, timestep=0.002)
-    args.update(kw)
     m, _, pf, ctrl, *_ = _crawl_setup(
-        crawl, arm, mu_toe, mu_sole, args["theta0"], args["theta1"], args["period"],
-        args["n_cycles"], args["settle"], args["timestep"],
-    )  # fmt: skip
+        crawl, arm, mu_toe, mu_sole, actuation, n_cycles, settle, timestep
+    )
     m.pair_friction[:] = pf[0]
     d = mujoco.MjData(m)
     n = ctrl.shape[0] if n_steps is None else min(int(n_steps), ctrl.shape[0])
@@ -226,16 +243,21 @@ def crawl_rollout_c(mu_toe: float, mu_sole: float, crawl=None, arm=None, *, n_st
     return out
 
 
-def no_slip_stride(crawl: CrawlDesign | None = None, arm=None, *, theta0=0.1, theta1=0.5):
+def no_slip_stride(
+    crawl: CrawlDesign | None = None, arm=None, *, actuation: Actuation = DEFAULT_ACTUATION
+):
     """Upper bound of the MJX crawl stride: the change of the ankle-to-ankle distance (m).
 
     With ideal anchoring (front foot fixed while the body bends theta0 -> theta1, rear
     foot fixed while it unbends), the torso advances by ``D(theta0) - D(theta1)`` per
     cycle, ``D`` the horizontal distance of the two ankles (C MuJoCo kinematics of the
-    MJCF; the passive ankles keep the feet flat, so the feet do not roll).
+    MJCF; the passive ankles keep the feet flat, so the feet do not roll). Only the
+    actuation's ``theta0`` and ``theta1`` matter.
     """
     import mujoco
 
+    actuation.validate()
+    theta0, theta1 = actuation.theta0, actuation.theta1
     crawl = CrawlDesign() if crawl is None else crawl
     m = mujoco.MjModel.from_xml_string(robot_mjcf(arm, crawl, mode="crawl"))
     d = mujoco.MjData(m)
@@ -250,26 +272,30 @@ def no_slip_stride(crawl: CrawlDesign | None = None, arm=None, *, theta0=0.1, th
     return float(D[0] - D[1])
 
 
-def analytic_stride(mu_toe, mu_sole, crawl=None, *, theta0=0.1, theta1=0.5, n_half=32):
+def analytic_stride(
+    mu_toe, mu_sole, crawl=None, *, actuation: Actuation = DEFAULT_ACTUATION, n_half=32
+):
     """Stride per cycle (m) of the analytic crawling model (:func:`ojax.crawl_cycle`).
 
-    Same profile and frictions as :func:`crawl_rollout`; returns (stride, feasible) as
-    (B,) arrays for the Eq. 15-16 reading as printed and with the mirrored rear leg:
-    ``dict(printed=..., mirrored=..., feasible=...)``.
+    Same profile and frictions as :func:`crawl_rollout`: the actuation's ``theta0``,
+    ``theta1`` and ``period``, sampled at ``n_half`` points per half cycle (the MJX
+    rollout samples at its step rate, so ``actuation.n_half`` is not used). Returns
+    (stride, feasible) as (B,) arrays for the Eq. 15-16 reading as printed and with the
+    mirrored rear leg: ``dict(printed=..., mirrored=..., feasible=...)``.
     """
-    from ojax.crawl_dynamics import actuation_profile, crawl_cycle
 
     crawl = CrawlDesign() if crawl is None else crawl
+    a = actuation._replace(n_half=n_half).validate()
     mu_toe, mu_sole = np.broadcast_arrays(np.atleast_1d(mu_toe), np.atleast_1d(mu_sole))
-    th = actuation_profile(theta0, theta1, n_half)
+    th = a.profile()
     out = dict(printed=[], mirrored=[], feasible=[])
     for mt, ms in zip(mu_toe, mu_sole, strict=True):  # B is small
         d = crawl.replace(
             mu_toe_f=np.float32(mt), mu_toe_r=np.float32(mt),
             mu_sole_f=np.float32(ms), mu_sole_r=np.float32(ms),
         )  # fmt: skip
-        c = crawl_cycle(th, 1.0 / (2 * n_half), d)
-        cm = crawl_cycle(th, 1.0 / (2 * n_half), d, mirror_rear=True)
+        c = crawl_cycle(th, a.dt, d)
+        cm = crawl_cycle(th, a.dt, d, mirror_rear=True)
         out["printed"].append(float(c.stride))
         out["mirrored"].append(float(cm.stride))
         out["feasible"].append(bool(c.feasible))

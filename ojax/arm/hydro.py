@@ -1,0 +1,46 @@
+"""Paddle hydrodynamics of the paper: projected area and thrust F = 1/2 C_d rho A V^2."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from ojax.arm.kinematics import arm_fk
+from ojax.design import ArmDesign, Array, Fluid
+
+#: Swimming (forward) direction in the arm base frame: +y (paper: "forward direction (y+)").
+SWIM_AXIS = 1
+#: Column of the end-frame rotation that is the paddle-plate normal: x_end. The third
+#: joint rotates about z_end (the paddle link axis), so a normal perpendicular to z_end is
+#: what lets that joint feather the paddle from edge-on ("water-cutting") to face-on
+#: ("water-pushing"); see MODEL.md.
+NORMAL_AXIS = 0
+
+
+def paddle_normal(T: Array) -> Array:
+    """Paddle-plate unit normal (x axis of the end frame) from (..., 4, 4) → (..., 3)."""
+    return T[..., :3, NORMAL_AXIS]
+
+
+def projected_area_from_normal(normal: Array, plate_area: Array) -> Array:
+    """A_p = plate_area * |n . e_y|: the plate projected onto the swimming direction (m^2)."""
+    return plate_area * jnp.abs(normal[..., SWIM_AXIS])
+
+
+def projected_area(q: Array, design: ArmDesign) -> Array:
+    """Projected paddle area for joint angles ``q`` (..., 3) → (...,) in m^2.
+
+    "The specific projected area is derived by projecting the normal of the end plane
+    with the y-axis": A_p = plate_area |x_end . e_y|, with x_end from Eq. 21.
+    """
+    return projected_area_from_normal(paddle_normal(arm_fk(q, design)), design.plate_area)
+
+
+def thrust(area: Array, velocity: Array, fluid: Fluid) -> Array:
+    """Eq. "thrust" (blade element): F = 1/2 C_d rho A V^2 (N).
+
+    Arguments:
+        area: projected area A_p (m^2), any shape.
+        velocity: relative speed V (m/s), broadcasting with ``area``.
+        fluid: :class:`~ojax.Fluid` (uses ``rho`` and ``C_d``).
+    """
+    return 0.5 * fluid.C_d * fluid.rho * area * jnp.square(velocity)

@@ -1,0 +1,171 @@
+"""Forward kinematics of the three-tower arm: closed form (Eq. 21) and DH chain (Eq. 19).
+
+Joint variables ``q`` of shape (..., 3) are the rotation angles theta_i of Eq. 20,
+relative to the initial twist: theta_i^t = theta_int + q_i. Each tower is a coupled
+revolute + prismatic joint whose length follows its twist by Eq. 18:
+d_0 = H(theta_0^t) + L_s, d_1 = H(theta_1^t) + L_s, d_2 = H(theta_2^t) + L_p.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+
+from ojax.arm.kresling import tower_height
+from ojax.design import ArmDesign, Array
+
+
+class ArmJoints(NamedTuple):
+    """Total twists (rad) and total link lengths (m) of Eq. 20, each of shape (..., 3)."""
+
+    theta_t: Array
+    d: Array
+
+
+def arm_joints(q: Array, design: ArmDesign) -> ArmJoints:
+    """Eq. 20: theta_i^t = theta_int + q_i and d = (H_0 + L_s, H_1 + L_s, H_2 + L_p)."""
+    q = jnp.asarray(q)
+    theta_t = design.theta_int + q
+    H = tower_height(theta_t, design)
+    offs = jnp.stack(jnp.broadcast_arrays(design.L_s, design.L_s, design.L_p), axis=-1)
+    return ArmJoints(theta_t, H + offs.astype(H.dtype))
+
+
+def arm_fk_from_joints(theta_t: Array, d: Array, a: Array) -> Array:
+    """Eq. 21 in closed form from total twists and link lengths.
+
+    Arguments:
+        theta_t: (..., 3) total twists (rad).
+        d: (..., 3) total link lengths d_0, d_1, d_2 (m).
+        a: polygon side (m), broadcasting with the leading axes.
+
+    Returns:
+        (..., 4, 4) homogeneous transform of the end (paddle) frame in the base frame.
+    """
+    c = jnp.cos(theta_t)
+    s = jnp.sin(theta_t)
+    c0, c1, c2 = c[..., 0], c[..., 1], c[..., 2]
+    s0, s1, s2 = s[..., 0], s[..., 1], s[..., 2]
+    d0, d1, d2 = d[..., 0], d[..., 1], d[..., 2]
+    half_a = 0.5 * a
+    zero = jnp.zeros_like(c0)
+    one = jnp.ones_like(c0)
+    rows = [
+        [c0 * c1 * c2 - s0 * s2, -c0 * c1 * s2 - s0 * c2, -c0 * s1,
+         -d2 * c0 * s1 - half_a * s0 + d1 * s0],
+        [s0 * c1 * c2 + c0 * s2, -s0 * c1 * s2 + c0 * c2, -s0 * s1,
+         -d2 * s0 * s1 + half_a * c0 - d1 * c0],
+        [s1 * c2, -s1 * s2, c1, d2 * c1 - half_a + d0],
+        [zero, zero, zero, one],
+    ]  # fmt: skip
+    rows = [jnp.stack(jnp.broadcast_arrays(*r), axis=-1) for r in rows]
+    return jnp.stack(rows, axis=-2)
+
+
+def arm_fk(q: Array, design: ArmDesign) -> Array:
+    """End-frame transform of the arm by the closed form of Eq. 21.
+
+    Arguments:
+        q: (..., 3) joint angles theta_i of Eq. 20, relative to theta_int (rad).
+        design: an :class:`~ojax.ArmDesign` with scalar leaves (``vmap`` for batches).
+
+    Returns:
+        (..., 4, 4) transform of the paddle frame in the arm base frame (m).
+
+    Example:
+        >>> import ojax, jax.numpy as jnp
+        >>> T = ojax.arm_fk(jnp.zeros(3), ojax.ArmDesign())
+        >>> T.shape
+        (4, 4)
+    """
+    j = arm_joints(q, design)
+    return arm_fk_from_joints(j.theta_t, j.d, design.a)
+
+
+def dh_transform(alpha: Array, a: Array, d: Array, theta: Array) -> Array:
+    """One standard Denavit-Hartenberg link transform, Eq. 19.
+
+    T = Rz(theta) Tz(d) Tx(a) Rx(alpha); all arguments broadcast; returns (..., 4, 4).
+    """
+    ca, sa = jnp.cos(alpha), jnp.sin(alpha)
+    ct, st = jnp.cos(theta), jnp.sin(theta)
+    zero = jnp.zeros_like(ct * ca * a * d)
+    one = jnp.ones_like(zero)
+    rows = [
+        [ct, -ca * st, sa * st, a * ct],
+        [st, ca * ct, -sa * ct, a * st],
+        [zero, sa, ca, d],
+        [zero, zero, zero, one],
+    ]
+    rows = [jnp.stack(jnp.broadcast_arrays(*r), axis=-1) for r in rows]
+    return jnp.stack(rows, axis=-2)
+
+
+def arm_dh_table(q: Array, design: ArmDesign) -> Array:
+    """The corrected DH table (six rows: P, R per tower) that reproduces Eq. 21 exactly.
+
+    Rows follow Table 2 (i = 1, 1', 2, 2', 3, 3'), columns (alpha_i, a_i, d_i, theta_i):
+
+    ====  ========  =====  ===============  ==================
+    i     alpha_i   a_i    d_i              theta_i
+    ====  ========  =====  ===============  ==================
+    1     0         0      H(theta_0^t)     0
+    1'    +90 deg   0      L_s              theta_0^t
+    2     0         a/2    H(theta_1^t)     -90 deg
+    2'    -90 deg   0      L_s - a/2        theta_1^t + 90 deg
+    3     0         0      H(theta_2^t)     0
+    3'    0         0      L_p              theta_2^t
+    ====  ========  =====  ===============  ==================
+
+    Table 2 as printed puts -90 deg in the a-column of row 2 (it belongs to theta), has
+    d = H_2/2 there (Eq. 20 and Eq. 21 need the whole H_2, and a/2 as a link offset), and
+    offsets (180, 90, -80 deg) and alpha_2' = +90 deg that Eq. 21 does not contain; see
+    MODEL.md.
+
+    Arguments:
+        q: (..., 3) joint angles relative to theta_int (rad).
+        design: an :class:`~ojax.ArmDesign`.
+
+    Returns:
+        (..., 6, 4) array of rows (alpha, a, d, theta) in rad and m.
+    """
+    j = arm_joints(q, design)
+    th, H = (
+        j.theta_t,
+        j.d
+        - jnp.stack(jnp.broadcast_arrays(design.L_s, design.L_s, design.L_p), axis=-1).astype(
+            j.d.dtype
+        ),
+    )
+    zero = jnp.zeros_like(th[..., 0])
+    half_pi = jnp.pi / 2 + zero
+    a = design.a + zero
+    L_s = design.L_s + zero
+    L_p = design.L_p + zero
+    rows = [
+        (zero, zero, H[..., 0], zero),
+        (half_pi, zero, L_s, th[..., 0]),
+        (zero, 0.5 * a, H[..., 1], -half_pi),
+        (-half_pi, zero, L_s - 0.5 * a, th[..., 1] + half_pi),
+        (zero, zero, H[..., 2], zero),
+        (zero, zero, L_p, th[..., 2]),
+    ]
+    return jnp.stack([jnp.stack(r, axis=-1) for r in rows], axis=-2)
+
+
+def fk_from_dh_table(table: Array) -> Array:
+    """Chain the rows (alpha, a, d, theta) of a DH table (..., K, 4) by Eq. 19 → (..., 4, 4)."""
+    links = dh_transform(table[..., 0], table[..., 1], table[..., 2], table[..., 3])
+    T = links[..., 0, :, :]
+    for k in range(1, table.shape[-2]):  # K is static and small (6)
+        T = T @ links[..., k, :, :]
+    return T
+
+
+def arm_fk_dh(q: Array, design: ArmDesign) -> Array:
+    """End-frame transform through the generic DH chain (Eq. 19) of :func:`arm_dh_table`.
+
+    Equal to :func:`arm_fk` (Eq. 21) up to rounding; (..., 3) → (..., 4, 4).
+    """
+    return fk_from_dh_table(arm_dh_table(q, design))

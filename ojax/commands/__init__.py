@@ -1,1 +1,0 @@
-"""Subcommands of the ``ojax`` console script (see :mod:`ojax.cli`)."""

@@ -1,0 +1,98 @@
+"""Swimming: paddle dynamics, strokes, the A* gait planner, trajectory optimization, co-design.
+
+Why a room of its own: everything that turns the arm (:mod:`ojax.arm`) into a swimmer lives
+here: the paddle's quasi-steady plate drag along a stroke, smooth periodic strokes
+(Fourier joint trajectories), the paper's breaststroke planner on the joint grid (built on
+the generic :mod:`ojax.search`), gradient-based stroke optimization (optax), co-design
+gradients, and the arm design sweep. It may use the MuJoCo contact check
+(:mod:`ojax.mjx`) to plan around contacts.
+"""
+
+from ojax.swim.arm_sweep import (
+    ARM_SWEEP_SCHEMA,
+    ArmSweep,
+    ArmSweepRow,
+    arm_design_feasible,
+    arm_sweep_metrics,
+    run_arm_sweep,
+    sample_arm_designs,
+)
+from ojax.swim.codesign import DesignGradient, DesignLoopResult, design_gradient, improve_design
+from ojax.swim.compare import (
+    Comparison,
+    compare_with_astar,
+    comparison_table,
+    gait_cycle_path,
+    gait_end_point,
+    stroke_endpoints,
+)
+from ojax.swim.compare import seed_path as trajopt_seed_path
+from ojax.swim.gait import Cycle, GaitPlan, Stroke, gait_edge_costs, plan_gait
+from ojax.swim.paddle import (
+    CycleMetrics,
+    PaddleState,
+    cycle_metrics,
+    paddle_force,
+    paddle_state,
+    polyline_metrics,
+)
+from ojax.swim.trajectory import JointTrajectory, fourier_basis, time_grid
+from ojax.swim.trajectory import evaluate as evaluate_trajectory
+from ojax.swim.trajectory import fit as fit_trajectory
+from ojax.swim.trajectory import from_path as trajectory_from_path
+from ojax.swim.trajectory import random_coef as random_trajectory
+from ojax.swim.trajopt import (
+    Pin,
+    TrajOptConfig,
+    TrajOptResult,
+    make_pin,
+    optimize_gait,
+    optimize_gait_batch,
+)
+from ojax.swim.trajopt import make_config as trajopt_config
+
+__all__ = [
+    "ARM_SWEEP_SCHEMA",
+    "ArmSweep",
+    "ArmSweepRow",
+    "Comparison",
+    "Cycle",
+    "CycleMetrics",
+    "DesignGradient",
+    "DesignLoopResult",
+    "GaitPlan",
+    "JointTrajectory",
+    "PaddleState",
+    "Pin",
+    "Stroke",
+    "TrajOptConfig",
+    "TrajOptResult",
+    "arm_design_feasible",
+    "arm_sweep_metrics",
+    "compare_with_astar",
+    "comparison_table",
+    "cycle_metrics",
+    "design_gradient",
+    "evaluate_trajectory",
+    "fit_trajectory",
+    "fourier_basis",
+    "gait_cycle_path",
+    "gait_edge_costs",
+    "gait_end_point",
+    "improve_design",
+    "make_pin",
+    "optimize_gait",
+    "optimize_gait_batch",
+    "paddle_force",
+    "paddle_state",
+    "plan_gait",
+    "polyline_metrics",
+    "random_trajectory",
+    "run_arm_sweep",
+    "sample_arm_designs",
+    "stroke_endpoints",
+    "time_grid",
+    "trajectory_from_path",
+    "trajopt_config",
+    "trajopt_seed_path",
+]

@@ -1,0 +1,147 @@
+"""Arm design sweep: feasibility mask, batching, and resuming after a kill."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import ojax
+from ojax.sweep.config import validate_config
+from ojax.swim.arm_sweep import (
+    ARM_SWEEP_SCHEMA,
+    arm_design_feasible,
+    arm_sweep_metrics,
+    design_at,
+    sample_arm_designs,
+    theta_int_batch,
+)
+
+
+def _cfg(**kw):
+    return validate_config(kw, ARM_SWEEP_SCHEMA)
+
+
+def test_theta_int_batch_matches_scalar():
+    a = np.array([0.012, 0.015, 0.018])
+    b = np.array([0.015, 0.015, 0.02])
+    for n in (4, 6):
+        ref = [ojax.derive_theta_int(x, y, n) for x, y in zip(a, b, strict=True)]
+        np.testing.assert_allclose(theta_int_batch(a, b, n), ref, rtol=1e-14)
+
+
+def test_feasible_mask_agrees_with_validate():
+    rng = np.random.default_rng(0)
+    feas_f = jax.jit(arm_design_feasible)
+    n_bad = 0
+    for _ in range(40):
+        d = ojax.ArmDesign.create(
+            jnp.float64,
+            a=rng.uniform(0.01, 0.02),
+            b=rng.uniform(0.005, 0.02),
+            q_max=np.full(3, rng.uniform(0.3, 1.6)),
+            L_p=rng.choice([0.02, -0.01]),
+        )
+        try:
+            d.validate()
+            ok = True
+        except ValueError:
+            ok = False
+            n_bad += 1
+        assert bool(feas_f(d)) == ok
+    assert 5 < n_bad < 35  # both branches exercised
+
+
+def test_sampling_grid_and_random():
+    d = sample_arm_designs(_cfg(n_designs=100, method="grid"))
+    assert d.a.shape == (100,) and d.q_max.shape == (100, 3)
+    assert d.a.min() == pytest.approx(0.012) and d.a.dtype == np.float32
+    r1 = sample_arm_designs(_cfg(n_designs=50, seed=3))
+    r2 = sample_arm_designs(_cfg(n_designs=50, seed=3))
+    np.testing.assert_array_equal(r1.b, r2.b)
+    assert np.all((r1.L_p >= 0.010) & (r1.L_p <= 0.030))
+
+
+def test_metrics_vmap_equals_loop_and_plan_gait():
+    designs = sample_arm_designs(_cfg(n_designs=3, seed=1))
+    designs = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), designs)
+    f = jax.jit(lambda d: arm_sweep_metrics(d, 3))
+    batch = jax.vmap(f)(designs)
+    for i in range(3):
+        d = design_at(designs, i)
+        one = f(d)
+        for name in one._fields:
+            np.testing.assert_allclose(getattr(batch, name)[i], getattr(one, name), rtol=1e-6)
+        plan = ojax.plan_gait(d, n=3)
+        assert bool(one.found) == bool(plan.found)
+        np.testing.assert_allclose(one.thrust, plan.thrust.strength, rtol=1e-6)
+        np.testing.assert_allclose(one.net, plan.net_strength, rtol=1e-6)
+
+
+def test_infeasible_design_is_masked_not_nan():
+    bad = ojax.ArmDesign.create(jnp.float64, b=0.006)  # Eq. 18 fails over the range
+    row = jax.jit(lambda d: arm_sweep_metrics(d, 4))(bad)
+    assert not bool(row.feasible) and not bool(row.found)
+    for v in row:
+        assert np.all(np.isfinite(np.asarray(v, float)))
+    assert float(row.thrust) == 0.0 and float(row.net) == 0.0
+
+
+def _sweep_cmd(out: Path):
+    return [
+        sys.executable, "-m", "ojax", "sweep", "arm", "--n-designs", "128", "--grid", "10",
+        "--chunk", "4", "--seed", "5", "--contact-check", "0", "--out", str(out), "--no-progress",
+    ]  # fmt: skip
+
+
+def test_sweep_resumes_after_kill_with_identical_results(tmp_path):
+    env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(tmp_path / "jaxcache"), MPLBACKEND="Agg")
+    env.pop("XLA_FLAGS", None)
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    subprocess.run(_sweep_cmd(ref), env=env, check=True, capture_output=True, timeout=600)
+    # start again into another folder and SIGKILL it once a few chunks are on disk
+    p = subprocess.Popen(
+        _sweep_cmd(cut), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+    chunks = cut / "chunks"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and p.poll() is None:
+        if len(list(chunks.glob("chunk_*.npz"))) >= 3:
+            p.send_signal(signal.SIGKILL)
+            break
+        time.sleep(0.005)
+    p.wait(timeout=60)
+    assert p.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
+    done = sorted(chunks.glob("chunk_*.npz"))
+    assert 3 <= len(done) < 32 and not (cut / "arm_sweep.npz").exists()
+    # resume: same configuration, same folder
+    subprocess.run(_sweep_cmd(cut), env=env, check=True, capture_output=True, timeout=600)
+    a, b = np.load(ref / "arm_sweep.npz"), np.load(cut / "arm_sweep.npz")
+    assert sorted(a.files) == sorted(b.files)
+    for k in a.files:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    # a different configuration in the same folder is refused (exit 2, one line)
+    r = subprocess.run(
+        _sweep_cmd(cut)[:-3] + ["--seed", "6", "--out", str(cut)], env=env, capture_output=True,
+        text=True, timeout=600,
+    )  # fmt: skip
+    assert r.returncode == 2 and "another configuration" in r.stderr
+
+
+def test_contact_check_of_the_best_designs(tmp_path):
+    from ojax.cli.arm_sweep import run_arm_experiment
+
+    cfg = _cfg(n_designs=4, grid=4, chunk=4, seed=2)
+    m = run_arm_experiment(cfg, tmp_path, progress=False, top_k=2, contact_k=1)
+    c = m["contact_check_of_best"]
+    assert c["n_checked"] == 1 and 0 <= c["n_colliding"] <= 1
+    row = m["best"][0]
+    assert row["contact_free"] == (min(row["min_distance_m"].values()) >= 0.0)
+    assert set(row["min_distance_m"]) == {"arm_body", "arm_arm", "arm_leg", "arm_ground"}
+    assert "contact_free" not in m["best"][1]
