@@ -1,0 +1,22 @@
+"""Run the ``ojax`` console script as a user does (a subprocess, float32, no display)."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+# one-line reasons are on stderr; MJX prints its optional-backend notices there too
+ENV = {**os.environ, "MPLBACKEND": "Agg", "JAX_ENABLE_X64": "0"}
+
+
+def ojax(*argv, cwd=ROOT, timeout=900):
+    exe = shutil.which("ojax")
+    cmd = [exe] if exe else [sys.executable, "-m", "ojax"]
+    r = subprocess.run(
+        cmd + [str(a) for a in argv], capture_output=True, text=True, cwd=cwd, env=ENV,
+        timeout=timeout,
+    )  # fmt: skip
+    assert r.returncode == 0, f"ojax {' '.join(map(str, argv))} exited {r.returncode}:\n{r.stderr}"
+    return r
