@@ -26,7 +26,7 @@ def main(argv=None) -> int:
     p.add_argument("--trajopt", default=None)
     p.add_argument("--mjx", default=None)
     p.add_argument("--crawl", default=None)
-    p.add_argument("--search", default=None, help="bench_search.py JSON")
+    p.add_argument("--search", default=None, help="JSON of python -m benchmarks.search")
     p.add_argument("--search-note", default="", help="appended to the notes of the search rows")
     a = p.parse_args(argv)
     recs = [json.load(open(f)) for f in a.suite]
