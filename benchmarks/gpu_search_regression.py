@@ -36,7 +36,6 @@ import os
 import statistics
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 METRICS = (
@@ -49,21 +48,6 @@ METRICS = (
     "pairs_throughput_ratio",
     "costs_throughput_ratio",
 )
-
-
-def _timed(fn, repeats: int):
-    """(median seconds of ``repeats`` warm runs, first-call seconds, last result)."""
-    import jax
-
-    t0 = time.perf_counter()
-    out = jax.block_until_ready(fn())
-    first = time.perf_counter() - t0
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = jax.block_until_ready(fn())
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), first, out
 
 
 def _commit(tree: Path) -> str | None:
@@ -99,6 +83,10 @@ def measure(tree: Path, n: int, batch: int, repeats: int, seed: int) -> dict:
 
     import ojax
 
+    # the suite's timer (after ojax: benchmarks.search uses the tree's package imported here)
+    sys.path.append(str(Path(__file__).resolve().parents[1]))
+    from benchmarks.search import timed
+
     where = Path(ojax.__file__).resolve()
     if tree.resolve() not in where.parents:
         raise RuntimeError(f"imported ojax from {where}, not from the tree {tree}")
@@ -123,10 +111,10 @@ def measure(tree: Path, n: int, batch: int, repeats: int, seed: int) -> dict:
 
     # one search
     single = jax.jit(lambda c, s, g: ojax.shortest_path(c, offsets, s, g))
-    t, first, r = _timed(lambda: single(cost, s, g), repeats)
+    t, first, r = timed(lambda: single(cost, s, g), repeats)
     rec.update(single_jit_s=t, single_jit_compile_s=first - t)
     rec.update(single_cost=float(r.cost), single_rounds=int(r.rounds), single_found=bool(r.found))
-    t, first, r2 = _timed(lambda: ojax.shortest_path(cost, offsets, s, g), repeats)
+    t, first, r2 = timed(lambda: ojax.shortest_path(cost, offsets, s, g), repeats)
     rec.update(single_eager_s=t, single_eager_compile_s=first - t)
     rec["single_eager_equal_jit"] = float(r2.cost) == float(r.cost)
 
@@ -140,10 +128,10 @@ def measure(tree: Path, n: int, batch: int, repeats: int, seed: int) -> dict:
     starts = jnp.asarray(rng.integers(0, n, (batch, 3)), jnp.int32)
     goals = jnp.asarray(rng.integers(0, n, (batch, 3)), jnp.int32)
     pairs = jax.jit(jax.vmap(one, in_axes=(None, 0, 0)))
-    t, first, rp = _timed(lambda: pairs(cost, starts, goals), repeats)
+    t, first, rp = timed(lambda: pairs(cost, starts, goals), repeats)
     rec.update(pairs_batch_s=t, pairs_batch_compile_s=first - t)
     pair_list = [(starts[i], goals[i]) for i in range(batch)]
-    t1, first, lp = _timed(lambda: [one_jit(cost, a, b) for a, b in pair_list], repeats)
+    t1, first, lp = timed(lambda: [one_jit(cost, a, b) for a, b in pair_list], repeats)
     rec.update(pairs_loop_s=t1, pairs_loop_compile_s=first - t1, pairs_throughput_ratio=t1 / t)
     ok = [float(rp.cost[i]) == float(lp[i].cost) for i in range(batch)]
     rec.update(pairs_found=int(np.sum(np.asarray(rp.found))), pairs_equal_loop=int(sum(ok)))
@@ -154,9 +142,9 @@ def measure(tree: Path, n: int, batch: int, repeats: int, seed: int) -> dict:
     del u
     cost_list = jax.block_until_ready([costs[i] for i in range(batch)])
     costs_b = jax.jit(jax.vmap(one, in_axes=(0, None, None)))
-    t, first, rc = _timed(lambda: costs_b(costs, s, g), repeats)
+    t, first, rc = timed(lambda: costs_b(costs, s, g), repeats)
     rec.update(costs_batch_s=t, costs_batch_compile_s=first - t)
-    t1, first, lc = _timed(lambda: [one_jit(c, s, g) for c in cost_list], repeats)
+    t1, first, lc = timed(lambda: [one_jit(c, s, g) for c in cost_list], repeats)
     rec.update(costs_loop_s=t1, costs_loop_compile_s=first - t1, costs_throughput_ratio=t1 / t)
     ok = [float(rc.cost[i]) == float(lc[i].cost) for i in range(batch)]
     rec.update(costs_found=int(np.sum(np.asarray(rc.found))), costs_equal_loop=int(sum(ok)))

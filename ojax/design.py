@@ -49,7 +49,7 @@ def derive_theta_int(a: float, b: float, n: int, panel_angle: float = PANEL_ANGL
 
 
 def default_float():
-    """JAX's default float dtype now: float64 under ``jax_enable_x64``, else float32."""
+    """JAX's default float dtype now: float64 when JAX runs in 64-bit mode, else float32."""
     return np.dtype(jax.dtypes.canonicalize_dtype(jnp.float64))
 
 
@@ -57,7 +57,7 @@ def _default(x):
     """A field default in JAX's default float dtype, read when a design is constructed.
 
     A hashable NumPy scalar for scalars, an array otherwise. Designs built under
-    ``jax_enable_x64`` hold float64 leaves (Eq. 18 to round-off), float32 ones otherwise.
+    64-bit mode hold float64 leaves (Eq. 18 to round-off), float32 ones otherwise.
     """
     dt = default_float()
     return dt.type(x) if np.ndim(x) == 0 else np.asarray(x, dtype=dt)
