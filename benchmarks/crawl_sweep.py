@@ -54,7 +54,8 @@ def numpy_objectives(d: dict, theta0=0.1, theta1=0.5, n_half=8, period=1.0, tau=
     lr, ar, _ = _leg(th + beta, d["h_r"], d["H_r"], d["b_r"], d["r_r"])
     a = d["L"] * np.sin(th) / th
     Xf = lf * np.sin(af) + d["r_f"] * af - a / 2 * np.cos(beta)
-    Xr = lr * np.sin(ar) + d["r_r"] * ar + a / 2 * np.cos(beta)
+    # the rear leg mirrors the front one (Eqs. 15-16 with the erratum of MODEL.md)
+    Xr = -(lr * np.sin(ar) + d["r_r"] * ar) + a / 2 * np.cos(beta)
     Y = 0.5 * (lf * np.cos(af) + lr * np.cos(ar))
     phase = np.where(np.roll(th, -1) >= th, 0, 1)
     dXf, dXr = np.roll(Xf, -1) - Xf, np.roll(Xr, -1) - Xr

@@ -1,13 +1,14 @@
 """Benchmark: MJX env-steps/s of the robot and contact-check throughput (``ojax bench``).
 
-Subject: the crawling robot of ``ojax.robot_mjcf(mode="crawl")`` (free body, 4 body
-hinges, 2 passive ankles, 7 floor pairs = 16 contact slots), stepped by ``mjx.step``
-under ``jit(vmap(lax.scan))`` with a shared open-loop control sequence (the crawl
-actuation profile). Peer: C MuJoCo's ``mujoco.rollout.rollout`` on the CPU, same model,
-same controls, with one thread per CPU core and with one thread.
+Subject: the crawling robot of ``ojax.robot_mjcf(mode="crawl")`` (free body and 4 hinges,
+nv = 10; rigid legs ending in rolling toe arcs, no ankle; 5 capsule-floor pairs = 10
+contact slots), stepped by ``mjx.step`` under ``jit(vmap(lax.scan))`` with a shared
+open-loop control sequence (the crawl actuation profile). Peer: C MuJoCo's
+``mujoco.rollout.rollout`` on the CPU, same model, same controls, with one thread per CPU
+core and with one thread.
 
 Contact check: ``ojax.check_contacts`` (``mjx.kinematics`` + ``mjx.collision`` of the
-136-pair "full" model) on B random arm configurations; peer: a Python loop over
+114-pair "full" model) on B random arm configurations; peer: a Python loop over
 ``mujoco.mj_kinematics`` + ``mujoco.mj_collision`` (C MuJoCo, one thread).
 
 Timings: the first call (compile + run) is reported as compile time; then the median of

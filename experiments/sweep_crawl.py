@@ -2,6 +2,7 @@
 and optax refinement; a thin wrapper of ``ojax sweep crawl`` (all its options pass on).
 
     python experiments/sweep_crawl.py --n-designs 1000000 --out results/sweep_crawl
+    python experiments/sweep_crawl.py --rear printed ...   # Eqs. 15-16 as printed, to compare
     XLA_FLAGS=--xla_force_host_platform_device_count=4 python experiments/sweep_crawl.py ...
 
 Multi-host: start one process per host with the usual JAX coordinator variables and call

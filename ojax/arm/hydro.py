@@ -9,15 +9,16 @@ from ojax.design import ArmDesign, Array, Fluid
 
 #: Swimming (forward) direction in the arm base frame: +y (paper: "forward direction (y+)").
 SWIM_AXIS = 1
-#: Column of the end-frame rotation that is the paddle-plate normal: x_end. The third
-#: joint rotates about z_end (the paddle link axis), so a normal perpendicular to z_end is
-#: what lets that joint feather the paddle from edge-on ("water-cutting") to face-on
-#: ("water-pushing"); see MODEL.md.
+#: Column of the paddle-frame rotation (:func:`ojax.arm_fk`) that is the plate normal:
+#: x_end, Eq. 21's x_end turned by Table 2's offsets (``PADDLE_TWIST`` = 100 deg about
+#: z_end). The third joint rotates about z_end (the paddle link axis), so a normal
+#: perpendicular to z_end lets it feather the paddle from edge-on ("water-cutting") to
+#: face-on ("water-pushing"); see MODEL.md.
 NORMAL_AXIS = 0
 
 
 def paddle_normal(T: Array) -> Array:
-    """Paddle-plate unit normal (x axis of the end frame) from (..., 4, 4) → (..., 3)."""
+    """Plate unit normal (x axis of the paddle frame of ``arm_fk``): (..., 4, 4) → (..., 3)."""
     return T[..., :3, NORMAL_AXIS]
 
 
@@ -30,7 +31,8 @@ def projected_area(q: Array, design: ArmDesign) -> Array:
     """Projected paddle area for joint angles ``q`` (..., 3) → (...,) in m^2.
 
     "The specific projected area is derived by projecting the normal of the end plane
-    with the y-axis": A_p = plate_area |x_end . e_y|, with x_end from Eq. 21.
+    with the y-axis": A_p = plate_area |x_end . e_y|, x_end the plate normal of
+    :func:`ojax.arm_fk` (Eq. 21 with Table 2's offsets).
     """
     return projected_area_from_normal(paddle_normal(arm_fk(q, design)), design.plate_area)
 

@@ -18,6 +18,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from ojax.arm.kinematics import PADDLE_TWIST
 from ojax.arm.kresling import tower_feasible, tower_height
 from ojax.design import ArmDesign, Array
 
@@ -31,7 +32,8 @@ class Workspace(NamedTuple):
     Attributes:
         q: (n^3, 3) joint angles relative to theta_int (rad).
         position: (n^3, 3) paddle-frame origin in the base frame (m).
-        normal: (n^3, 3) paddle-plate normal (x axis of the end frame).
+        normal: (n^3, 3) paddle-plate normal (x axis of the paddle frame of
+            :func:`ojax.arm_fk`).
         area: (n^3,) projected area onto the swimming direction (m^2).
         feasible: (n^3,) Eq. 18 gives a positive height on all three towers.
         axes: (3, n) the grid values of each joint (rad).
@@ -55,6 +57,14 @@ def joint_axes(design: ArmDesign, n: int) -> Array:
 def workspace(design: ArmDesign, n: int) -> Workspace:
     """Evaluate the whole n x n x n joint grid of ``design`` (Eq. 18, 20, 21, area).
 
+    Positions and normals are in the arm base frame of Eq. 21: origin at the first joint
+    (the foot of tower 1), z along tower 1, +y forward (the swimming direction), x = y × z.
+    On the robot (:func:`ojax.robot_mjcf`, left arm) tower 1 points sideways out of the
+    body, so z is lateral (outward) and x points up; the first joint sits
+    ``ojax.mjx.mjcf.ARM_JOINT_HEIGHT`` = 10 mm above the body's baseline, its underside
+    (paper: "a 10 mm distance from the baseline"). The planner's in-sweep start, the grid point of largest
+    x, is thus the highest paddle position (MODEL.md, "The workspace grid").
+
     Arguments:
         design: an :class:`~ojax.ArmDesign` with scalar leaves (``vmap`` for batches).
         n: points per joint (static), n >= 2.
@@ -76,6 +86,8 @@ def workspace(design: ArmDesign, n: int) -> Workspace:
     d = tower_height(theta_t, design) + offs.astype(theta_t.dtype)[:, None]  # Eq. 18, 20
     feas = tower_feasible(theta_t, design).astype(theta_t.dtype)  # (3, n) in {0, 1}
     c, s = jnp.cos(theta_t), jnp.sin(theta_t)
+    # the paddle frame turns theta_2^t by Table 2's offsets (rotation columns only)
+    c2, s2 = jnp.cos(theta_t[2] + PADDLE_TWIST), jnp.sin(theta_t[2] + PADDLE_TWIST)
     half_a = 0.5 * design.a
     one = jnp.ones_like(axes[2])
 
@@ -110,8 +122,8 @@ def workspace(design: ArmDesign, n: int) -> Workspace:
         plane(-c0 * s1, s0 * (d1 - half_a), -s0 * s1, -c0 * (d1 - half_a), c1, d0 - half_a),
         jnp.stack([d[2], one], -1),
     )
-    # Eq. 21, first column = paddle normal x_end: basis (cos theta_2^t, sin theta_2^t)
-    cs2 = jnp.stack([c[2], s[2]], -1)
+    # Eq. 21, first column = paddle normal x_end: basis (cos, sin)(theta_2^t + PADDLE_TWIST)
+    cs2 = jnp.stack([c2, s2], -1)
     normal = expand(plane(c0 * c1, -s0, s0 * c1, c0, s1, zero), cs2)
     # A_p = plate_area |n_y| (its own product, so no strided read of ``normal``)
     area = design.plate_area * jnp.abs(expand(plane(s0 * c1, c0), cs2)[:, 0])

@@ -6,11 +6,24 @@ import argparse
 import time
 from pathlib import Path
 
-import numpy as np
-
+from ojax.cli._args import in_file, int_range, out_dir
+from ojax.cli._io import check_store, cli_wording, given_flags, merge_config, note, quiet_mjx
 from ojax.cli.sweep import register_sweep
 
 _MM = 1e3
+PROG = "ojax sweep arm"
+#: The run keys of ``ojax sweep arm`` (flags and TOML keys) and their defaults: the
+#: defaults of :data:`ojax.ARM_SWEEP_SCHEMA` (a test checks they agree).
+ARM_DEFAULTS = {
+    "n_designs": 4096,
+    "grid": 12,
+    "seed": 0,
+    "chunk": 512,
+    "sides": 4,
+    "method": "random",
+}
+#: Default of ``--contact-check``: the MJX contact check of the K best planned cycles.
+CONTACT_K = 3
 
 
 def contact_check_best(r, best: list[dict], k: int, grid: int) -> dict:
@@ -20,6 +33,9 @@ def contact_check_best(r, best: list[dict], k: int, grid: int) -> dict:
     batch; the best designs are checked one by one (same compiled MJX function: the model
     sizes do not change). Each checked row gains ``contact_free`` and ``min_distance_m``.
     """
+    import numpy as np
+
+    quiet_mjx()
     from ojax.mjx.contact import CATEGORIES, check_contacts
     from ojax.swim.arm_sweep import design_at
     from ojax.swim.gait import plan_gait
@@ -38,14 +54,19 @@ def contact_check_best(r, best: list[dict], k: int, grid: int) -> dict:
 
 
 def run_arm_experiment(
-    config: dict, out: Path, progress: bool = True, top_k: int = 10, contact_k: int = 3
-) -> dict:
+    config: dict, out: Path, progress: bool = True, top_k: int = 10, contact_k: int = CONTACT_K,
+    overwrite: bool = False,
+) -> dict:  # fmt: skip
     """Run the sweep of ``config`` into ``out``; resumes from ``out/chunks`` if present.
 
     Writes ``arm_sweep.npz`` (designs and per-design results), ``arm_sweep.json``
     (configuration, counts, timing, best designs), ``arm_sweep_params.png`` and
-    ``arm_sweep_best.png``. Returns the JSON metrics.
+    ``arm_sweep_best.png``. Returns the JSON metrics. ``overwrite``: delete the chunks
+    in ``out/chunks`` and start afresh (else a folder of another configuration is
+    refused with a ValueError naming the settings that differ).
     """
+    import numpy as np
+
     from ojax.arm.joint_space import workspace
     from ojax.sweep.store import save_json_atomic, save_npz_atomic
     from ojax.swim.arm_sweep import best_arm_designs, design_at, design_values, run_arm_sweep
@@ -53,15 +74,33 @@ def run_arm_experiment(
     from ojax.viz.arm_sweep import plot_best_designs, plot_thrust_vs_parameters
 
     out = Path(out)
+    check_store(out / "chunks", overwrite)
     t0 = time.perf_counter()
-    r = run_arm_sweep(config, store_dir=out / "chunks", progress=progress)
+    note(
+        PROG,
+        f"sweeping {config['n_designs']} designs with a {config['grid']}^3 joint grid; "
+        "compiling the gait search first (cached after the first run) ...",
+    )
+    try:
+        r = run_arm_sweep(config, store_dir=out / "chunks", progress=progress, overwrite=overwrite)
+    except ValueError as e:
+        raise ValueError(cli_wording(str(e))) from None
+    note(PROG, f"writing the results and drawing the parameter figure into {out} ...")
     vals = design_values(r.designs)
     arrays = {f"design_{k}": v for k, v in vals.items()}
     arrays.update({k: np.asarray(v) for k, v in r.rows._asdict().items()})
     save_npz_atomic(out / "arm_sweep.npz", arrays)
     plot_thrust_vs_parameters(vals, r.rows, out / "arm_sweep_params.png")
     best = best_arm_designs(r, top_k)
-    contacts = contact_check_best(r, best, contact_k, config["grid"]) if contact_k > 0 else None
+    contacts = None
+    if contact_k > 0 and best:
+        note(
+            PROG,
+            f"MJX contact check of the planned cycles of {_best(min(contact_k, len(best)))} ...",
+        )
+        contacts = contact_check_best(r, best, contact_k, config["grid"])
+    if best:
+        note(PROG, f"planning the gaits of {_best(min(3, len(best)))} for the figure ...")
     plans, spaces, titles = [], [], []
     for row in best[:3]:
         d = design_at(r.designs, row["index"])
@@ -72,7 +111,8 @@ def run_arm_experiment(
             f"Lp={row['L_p'] * _MM:.1f} mm, net {row['net'] * _MM**3:.0f} mm$^3$"
         )
     if plans:
-        plot_best_designs(plans, spaces, titles, out / "arm_sweep_best.png")
+        free = [row.get("contact_free") for row in best[:3]]
+        plot_best_designs(plans, spaces, titles, out / "arm_sweep_best.png", contact_free=free)
     metrics = {
         "config": config,
         "n_designs": r.n,
@@ -94,12 +134,14 @@ def run_arm_experiment(
         f"compile {r.compile_s:.1f} s"
     )
     print("best designs (mm, mm^2, deg; strengths in mm^3):")
-    print("   a      b    L_s    L_p   plate  span    thrust    drag     net")
+    print("   a      b    L_s    L_p   plate  span    thrust    drag     net  MJX contacts")
     for b in best:
+        mjx = {None: "not checked", True: "none", False: "COLLIDES"}[b.get("contact_free")]
         print(
             f"{b['a'] * _MM:5.1f}  {b['b'] * _MM:5.1f}  {b['L_s'] * _MM:5.1f}  {b['L_p'] * _MM:5.1f}"
             f"  {b['plate_area'] * _MM**2:6.0f}  {np.degrees(b['q_span']):4.0f}  "
             f"{b['thrust'] * _MM**3:8.1f}  {b['drag'] * _MM**3:6.1f}  {b['net'] * _MM**3:7.1f}"
+            f"  {mjx}"
         )
     if contacts is not None:
         print(
@@ -110,53 +152,67 @@ def run_arm_experiment(
     return metrics
 
 
-def config_from_args(args) -> dict:
-    """The TOML file (if any) overlaid with the flags given, validated by the schema."""
-    import tomllib
+def _best(k: int) -> str:
+    return "the best design" if k == 1 else f"the {k} best designs"
 
-    from ojax.sweep.config import validate_config
+
+def config_from_args(args) -> dict:
+    """The arm sweep's configuration: defaults < the ``--config`` file < the flags given."""
     from ojax.swim.arm_sweep import ARM_SWEEP_SCHEMA
 
-    raw = {}
-    if args.config:
-        try:
-            raw = tomllib.loads(Path(args.config).read_text())
-        except FileNotFoundError:
-            raise ValueError(f"config: no such file {args.config}") from None
-        except tomllib.TOMLDecodeError as e:
-            raise ValueError(f"config: {args.config} is not valid TOML ({e})") from None
-    for key in ("n_designs", "grid", "seed", "chunk", "sides", "method"):
-        v = getattr(args, key)
-        if v is not None:
-            raw[key] = v
-    return validate_config(raw, ARM_SWEEP_SCHEMA)
+    return merge_config(ARM_SWEEP_SCHEMA, args.config, given_flags(args, ARM_DEFAULTS))
+
+
+def _key(p, key: str, help: str, **kw) -> None:  # noqa: A002
+    """A flag that is also a TOML key: absent from the namespace unless given (SUPPRESS),
+    its real default in the help."""
+    help_ = f"{help} (default: {ARM_DEFAULTS[key]}; file key {key})"
+    p.add_argument(
+        "--" + key.replace("_", "-"), dest=key, default=argparse.SUPPRESS, help=help_, **kw
+    )
 
 
 def _configure(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", default=None, help="TOML file (keys: see MODEL.md, arm sweep)")
-    p.add_argument("--n-designs", dest="n_designs", type=int, default=None)
-    p.add_argument("--grid", type=int, default=None, help="joint-grid points per joint")
-    p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--chunk", type=int, default=None, help="designs per chunk (resume point)")
-    p.add_argument("--sides", type=int, default=None, help="polygon sides n (static)")
-    p.add_argument("--method", default=None, help="random or grid")
-    p.add_argument("--out", default="results/sweep_arm")
+    p.add_argument(
+        "--config",
+        type=in_file,
+        default=None,
+        metavar="TOML",
+        help="TOML file with the keys below and range.<param> = [lo, hi] (MODEL.md, arm "
+        "sweep); a flag given wins over the file, the file over the defaults",
+    )
+    p.add_argument("--out", type=out_dir, default="results/sweep_arm", help="output folder")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="delete the finished chunks in OUT/chunks and start afresh (default: resume "
+        "them; a folder of another configuration is refused)",
+    )
+    _key(p, "n_designs", "number of designs", type=int_range(1))
+    _key(p, "grid", "joint-grid points per joint of the gait search", type=int_range(3))
+    _key(p, "seed", "random seed (method random)", type=int_range(0))
+    _key(p, "chunk", "designs per chunk (a resume point)", type=int_range(1))
+    _key(p, "sides", "polygon sides n (static)", type=int_range(3))
+    _key(p, "method", "sampling of the box", choices=("random", "grid"))
     p.add_argument(
         "--contact-check",
-        type=int,
-        default=3,
+        type=int_range(0),
+        default=CONTACT_K,
         dest="contact_k",
+        metavar="K",
         help="MJX contact check of the planned cycles of the K best designs (0: none)",
     )
-    p.add_argument("--no-progress", action="store_true")
-    p.set_defaults(
-        func=lambda a: (
-            run_arm_experiment(
-                config_from_args(a), Path(a.out), progress=not a.no_progress, contact_k=a.contact_k
-            ),
-            0,
-        )[1]
-    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    def run(a) -> int:
+        cfg = config_from_args(a)
+        run_arm_experiment(
+            cfg, Path(a.out), progress=not a.no_progress, contact_k=a.contact_k,
+            overwrite=a.overwrite,
+        )  # fmt: skip
+        return 0
+
+    p.set_defaults(func=run)
 
 
 register_sweep("arm", _configure, help="arm design sweep with planned gaits (resumable)")
@@ -170,5 +226,9 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     from ojax.sweep.config import validate_config
     from ojax.swim.arm_sweep import ARM_SWEEP_SCHEMA
 
-    cfg = {"n_designs": 64, "grid": 8, "chunk": 32} if quick else {"n_designs": 4096, "grid": 12}
-    return run_arm_experiment(validate_config(cfg, ARM_SWEEP_SCHEMA), Path(out_dir))
+    # quick: the chunk shape of the kill-and-resume test (tests/swim/test_arm_sweep.py)
+    cfg = {"n_designs": 64, "grid": 8, "chunk": 4} if quick else {"n_designs": 4096, "grid": 12}
+    # quick: the MJX check of the best design only (one MJCF per design: one compile each)
+    return run_arm_experiment(
+        validate_config(cfg, ARM_SWEEP_SCHEMA), Path(out_dir), contact_k=1 if quick else CONTACT_K
+    )

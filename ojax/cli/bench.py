@@ -11,6 +11,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from ojax.cli._args import HelpFormatter, check_path, in_file, out_file
+from ojax.cli._io import note, quiet_mjx
+
 #: benchmark names, in the order ``ojax bench`` runs them (``benchmarks.BENCHMARKS``' keys).
 NAMES = ("workspace", "search", "crawl_sweep", "arm_sweep", "trajopt", "mjx")
 
@@ -37,17 +40,23 @@ def _import_benchmarks():
 
 def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     """The flags of ``ojax bench`` (also used by ``python -m benchmarks``)."""
-    p = p or argparse.ArgumentParser(prog="ojax bench")
+    p = p or argparse.ArgumentParser(prog="ojax bench", formatter_class=HelpFormatter)
     p.add_argument("--quick", action="store_true", help="small sizes (a smoke run on a CPU)")
     p.add_argument("--gpu", action="store_true", help="the accelerator sizes (run on a GPU)")
-    p.add_argument("--only", nargs="+", metavar="NAME", help=f"subset of {list(NAMES)}")
     p.add_argument(
-        "--json", default=None, help="output file (default: results/bench/bench_<backend>.json)"
+        "--only", nargs="+", metavar="NAME", choices=NAMES, help=f"subset of {list(NAMES)}"
+    )
+    p.add_argument(
+        "--json",
+        type=out_file,
+        default=None,
+        help="output file (default: results/bench/bench_<backend>.json)",
     )
     p.add_argument(
         "--render",
         nargs="+",
         metavar="JSON",
+        type=in_file,
         help="instead of running: regenerate BENCHMARKS.md's tables from these JSON files",
     )
     p.add_argument("--md", default="BENCHMARKS.md", help="markdown file for --render")
@@ -55,6 +64,13 @@ def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentP
 
 
 def _run(args) -> int:
+    if args.render:
+        check_path(out_file, args.md, "--md")
+    else:
+        quiet_mjx()
+        note(
+            "ojax bench", f"running {', '.join(args.only or NAMES)} (compiles on the first run) ..."
+        )
     return _import_benchmarks().run_cli(args)
 
 

@@ -4,26 +4,46 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
+from ojax.cli._args import out_dir, out_file
+from ojax.cli._io import note
+from ojax.cli.sweep import REAR_READINGS
 
-from ojax.crawl.dynamics import Actuation, crawl_cycle
-from ojax.crawl.forces import fig6_forces
-from ojax.design import CrawlDesign
-from ojax.sweep.store import save_json_atomic
+PROG = "ojax crawl"
 
 
-def run(out: Path, n_half: int = 16) -> dict:
-    """Fig. 6 for the default design and mu in {0.1, ..., 0.5}; returns metrics."""
-    from ojax.viz.crawl import plot_fig6
+def run(out: Path, n_half: int = 16, *, rear: str = "mirror", figure=None) -> dict:
+    """Fig. 6 for the default design and mu in {0.1, ..., 0.5}; returns metrics.
 
+    Writes ``fig6_crawl.json`` into ``out`` and the figure to ``figure`` (default
+    ``out/fig6_crawl_forces.png``). Fig. 6 uses the paper's no-slip anchoring
+    (:func:`ojax.fig6_forces`); the default design's stride and sway use the slip model
+    (:func:`ojax.crawl_cycle`'s default), both with the reading ``rear`` of Eqs. 15-16.
+    """
+    import numpy as np
+
+    from ojax.crawl.dynamics import Actuation, crawl_cycle
+    from ojax.crawl.forces import fig6_forces
+    from ojax.crawl.geometry import check_rear
+    from ojax.design import CrawlDesign
+    from ojax.sweep.store import save_json_atomic
+
+    check_rear(rear)
     out = Path(out)
     design = CrawlDesign().validate()
     actuation = Actuation(n_half=n_half).validate()
-    data = fig6_forces(design, actuation=actuation)
-    path = plot_fig6(data, out / "fig6_crawl_forces.png")
-    c = crawl_cycle(actuation.profile(), actuation.dt, design)
+    note(PROG, "computing the Fig. 6 forces of the default design for five frictions ...")
+    data = fig6_forces(design, actuation=actuation, rear=rear)
+    title = f"Fig. 6: default design, {rear} rear leg, no-slip anchoring"
+    fig_path = out / "fig6_crawl_forces.png" if figure is None else Path(figure)
+    note(PROG, f"drawing {fig_path} ...")
+    from ojax.viz.crawl import plot_fig6
+
+    path = plot_fig6(data, fig_path, title=title)
+    c = crawl_cycle(actuation.profile(), actuation.dt, design, rear=rear)
     metrics = {
         "figure": str(path),
+        "rear": rear,
+        "fig6_anchoring": "no_slip",
         "mus": data.mus.tolist(),
         "F_R_range_N": {
             k: [float(np.min(getattr(data, k))), float(np.max(getattr(data, k)))]
@@ -39,7 +59,7 @@ def run(out: Path, n_half: int = 16) -> dict:
     }
     save_json_atomic(out / "fig6_crawl.json", metrics)
     print(
-        f"Fig. 6: normal forces in [{min(v[0] for v in metrics['F_R_range_N'].values()):.3f}, "
+        f"Fig. 6 ({rear} rear leg, no slip): normal forces in [{min(v[0] for v in metrics['F_R_range_N'].values()):.3f}, "
         f"{max(v[1] for v in metrics['F_R_range_N'].values()):.3f}] N for mu in "
         f"{metrics['mus']}; default design stride {metrics['default_design']['stride_mm']:.2f} mm, "
         f"sway {metrics['default_design']['sway_mm']:.2f} mm; wrote {path}"
@@ -49,8 +69,23 @@ def run(out: Path, n_half: int = 16) -> dict:
 
 def register(sub) -> None:
     p = sub.add_parser("crawl", help="Fig. 6: crawl ground reaction and friction forces")
-    p.add_argument("--out", default="results/crawl", help="output folder")
-    p.set_defaults(func=lambda args: (run(Path(args.out)), 0)[1])
+    p.add_argument("--out", type=out_dir, default="results/crawl", help="output folder")
+    p.add_argument(
+        "--figure",
+        type=out_file,
+        default=None,
+        help="where to write the figure (default: OUT/fig6_crawl_forces.png)",
+    )
+    p.add_argument(
+        "--rear",
+        choices=REAR_READINGS,
+        default="mirror",
+        help="reading of Eqs. 15-16: the rear leg as the mirror image of the front one "
+        "(MODEL.md erratum) or the signs as printed (for comparison)",
+    )
+    p.set_defaults(
+        func=lambda args: (run(Path(args.out), rear=args.rear, figure=args.figure), 0)[1]
+    )
 
 
 def reproduce(out_dir: Path, quick: bool = False) -> dict:

@@ -5,31 +5,37 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import jax
-import numpy as np
+from ojax.cli._args import int_range, out_dir
+from ojax.cli._io import note
 
-from ojax.arm.joint_space import workspace
-from ojax.cli._args import int_range
-from ojax.design import ArmDesign, Fluid
-from ojax.sweep.store import save_json_atomic
-from ojax.swim.gait import plan_gait
-from ojax.viz.common import MM
+PROG = "ojax gait"
+MM = 1e3
 
 
 def run(out: Path, n: int = 32) -> dict:
     """Plan the default arm's gait on an n^3 joint grid, draw Fig. "Swimming", return metrics."""
-    from ojax.viz.gait import plot_swimming_figure  # matplotlib only when plotting
+    import jax
+    import numpy as np
+
+    from ojax.arm.joint_space import workspace
+    from ojax.design import ArmDesign, Fluid
+    from ojax.sweep.store import save_json_atomic
+    from ojax.swim.gait import plan_gait
 
     design = ArmDesign().validate()
     fluid = Fluid()
+    note(PROG, f"planning the breaststroke on a {n}^3 joint grid (the first run compiles it) ...")
     t0 = time.perf_counter()
     plan = jax.block_until_ready(plan_gait(design, n=n, fluid=fluid))
     wall = time.perf_counter() - t0
     if not bool(plan.found):
-        raise ValueError(f"n={n}: no gait found (thrust/drag stroke missing or truncated)")
+        raise ValueError(f"--n {n}: no gait found (thrust/drag stroke missing or truncated)")
     ws = workspace(design, n)
     out = Path(out)
     fig_path = out / "fig_swimming_gait.png"
+    note(PROG, f"drawing {fig_path} ...")
+    from ojax.viz.gait import plot_swimming_figure  # matplotlib only when plotting
+
     plot_swimming_figure(ws, plan, fig_path)
     q_t = np.degrees(np.asarray(plan.thrust.q)[0])
     q_g = np.degrees(np.asarray(plan.thrust.q)[int(plan.thrust.length) - 1])
@@ -62,15 +68,15 @@ def run(out: Path, n: int = 32) -> dict:
 
 def register(sub) -> None:
     p = sub.add_parser("gait", help="plan the breaststroke (max-thrust / min-drag strokes)")
-    p.add_argument("--out", default="results/gait", help="output folder")
+    p.add_argument("--out", type=out_dir, default="results/gait", help="output folder")
     p.add_argument(
         "--n",
         type=int_range(3, 128, "grid points per joint"),
         default=32,
-        help="grid points per joint (default 32)",
+        help="grid points per joint",
     )
     p.set_defaults(func=lambda args: (run(Path(args.out), args.n), 0)[1])
 
 
 def reproduce(out_dir: Path, quick: bool = False) -> dict:
-    return run(out_dir, n=10 if quick else 32)
+    return run(out_dir, n=8 if quick else 32)  # quick: the grid of the robot study (one compile)

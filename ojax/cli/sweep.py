@@ -18,16 +18,42 @@ command module before it builds the parsers), e.g.::
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections.abc import Callable
 from pathlib import Path
 
-from ojax.cli._args import int_range
-from ojax.crawl.dynamics import DEFAULT_ACTUATION, Actuation
-from ojax.crawl.experiment import crawl_experiment, sweep_arrays
-from ojax.crawl.sweep import SWEEP_HI, SWEEP_LO, crawl_actuation, crawl_box, crawl_sweep_schema
-from ojax.sweep.config import load_config, validate_config
-from ojax.sweep.store import save_json_atomic, save_npz_atomic
+from ojax.cli._args import in_file, int_range, out_dir
+from ojax.cli._io import (
+    check_free_space,
+    check_memory,
+    check_store,
+    clear_store,
+    cli_wording,
+    given_flags,
+    merge_config,
+    note,
+)
+
+PROG = "ojax sweep crawl"
+#: The readings of Eqs. 15-16 (``ojax.crawl.geometry.REAR_READINGS``; a test checks).
+REAR_READINGS = ("mirror", "printed")
+#: The run keys of ``ojax sweep crawl`` (flags and TOML keys) and their defaults: the
+#: defaults of :func:`ojax.crawl.sweep.crawl_sweep_schema` (a test checks they agree).
+CRAWL_DEFAULTS = {
+    "n_designs": 1_000_000,
+    "chunk": 65536,
+    "seed": 0,
+    "theta0": 0.1,
+    "theta1": 0.5,
+    "n_half": 8,
+    "period": 1.0,
+    "top_k": 10,
+    "refine_k": 4,
+    "refine_steps": 100,
+    "solver": "newton",
+    "rear": "mirror",
+}
 
 #: name -> (configure(parser), help); filled by :func:`register_sweep`.
 _SWEEPS: dict[str, tuple[Callable, str]] = {}
@@ -46,38 +72,74 @@ def run_crawl_experiment(
     n_designs: int = 1_000_000,
     chunk: int = 65536,
     seed: int = 0,
-    actuation: Actuation = DEFAULT_ACTUATION,
+    actuation=None,
     top_k: int = 10,
     refine_k: int = 4,
     refine_steps: int = 100,
     progress: bool = True,
     solver: str = "newton",
+    rear: str = "mirror",
     lo=None,
     hi=None,
+    overwrite: bool = False,
 ) -> dict:
     """:func:`ojax.crawl.experiment.crawl_experiment` into ``out``; returns its JSON metrics.
 
     Writes ``crawl_sweep.npz`` (designs, objectives, Pareto mask), ``crawl_sweep.json``
     (counts, timings, table, finding, refinement), ``crawl_pareto.png`` and
     ``crawl_refine.png`` into ``out`` (atomically), and prints a summary. The sweep
-    resumes from ``out/chunks``.
+    resumes from ``out/chunks`` (``overwrite``: deletes its chunks first). ``actuation``:
+    an :class:`ojax.Actuation` (default ``DEFAULT_ACTUATION``); ``lo``, ``hi``: the box
+    (default ``SWEEP_LO``, ``SWEEP_HI``).
+
+    Raises:
+        ValueError: before any work, when the results cannot fit the free disk space of
+            ``out`` or the available host memory, or ``out/chunks`` is unusable.
     """
-    from ojax.viz.crawl import plot_pareto, plot_refinement
+    from ojax.crawl.dynamics import DEFAULT_ACTUATION
+    from ojax.crawl.experiment import crawl_experiment, sweep_arrays
+    from ojax.crawl.sweep import SWEEP_HI, SWEEP_LO, sweep_footprint
+    from ojax.sweep.store import save_json_atomic, save_npz_atomic
 
     out = Path(out)
+    what = f"n_designs = {n_designs}"
+    disk, memory = sweep_footprint(n_designs)
+    check_free_space(out, disk, what)
+    check_memory(memory, what)
+    check_store(out / "chunks", overwrite)
+    if overwrite:
+        clear_store(out / "chunks")
     t0 = time.perf_counter()
-    res = crawl_experiment(
-        n_designs, chunk=chunk, seed=seed, actuation=actuation, top_k=top_k,
-        refine_k=refine_k, refine_steps=refine_steps, progress=progress, solver=solver,
-        lo=SWEEP_LO if lo is None else lo, hi=SWEEP_HI if hi is None else hi,
-        store_dir=out / "chunks",
-    )  # fmt: skip
+    refining = f", then refining the {refine_k} best ({refine_steps} Adam steps)"
+    note(
+        PROG,
+        f"sweeping {n_designs} designs in chunks of {chunk}{refining if refine_k else ''} "
+        "(the first run compiles the crawl model) ...",
+    )
+    try:
+        res = crawl_experiment(
+            n_designs, chunk=chunk, seed=seed,
+            actuation=DEFAULT_ACTUATION if actuation is None else actuation, top_k=top_k,
+            refine_k=refine_k, refine_steps=refine_steps, progress=progress, solver=solver,
+            rear=rear, lo=SWEEP_LO if lo is None else lo, hi=SWEEP_HI if hi is None else hi,
+            store_dir=out / "chunks",
+        )  # fmt: skip
+    except ValueError as e:
+        raise ValueError(cli_wording(str(e))) from None
+    note(PROG, f"writing the results and drawing the figures into {out} ...")
+    from ojax.viz.crawl import plot_pareto, plot_refinement
+
     r = res.sweep
     save_npz_atomic(out / "crawl_sweep.npz", sweep_arrays(r))
     obj = r.objectives
-    plot_pareto(obj.stride, obj.sway, obj.feasible, r.pareto, out / "crawl_pareto.png")
+    plot_pareto(
+        obj.stride, obj.sway, obj.feasible, r.pareto, out / "crawl_pareto.png",
+        title=f"crawl sweep, {rear} rear leg (Eqs. 15-16)",
+    )  # fmt: skip
     if res.refinement is not None:
-        plot_refinement(res.refinement.history, out / "crawl_refine.png")
+        k = res.refinement.history.shape[1]  # the best k designs of the table, in order
+        names = [f"sweep design #{row['index']}" for row in res.metrics["best"][:k]]
+        plot_refinement(res.refinement.history, out / "crawl_refine.png", labels=names)
     metrics = res.metrics
     metrics["total_s"] = time.perf_counter() - t0  # the whole command, files included
     save_json_atomic(out / "crawl_sweep.json", metrics)
@@ -87,7 +149,8 @@ def run_crawl_experiment(
 
 def _print_summary(m: dict) -> None:
     print(
-        f"crawl sweep: {m['n_designs']} designs on {m['n_devices']} device(s), "
+        f"crawl sweep ({m['rear']} rear leg): {m['n_designs']} designs on "
+        f"{m['n_devices']} device(s), "
         f"{m['n_feasible']} feasible, {m['n_infeasible']} infeasible (masked), "
         f"{m['n_pareto']} on the Pareto front; compile {m['compile_s']:.2f} s, "
         f"sweep {m['sweep_s']:.2f} s ({m['designs_per_s']:.3g} designs/s)"
@@ -126,43 +189,63 @@ def _print_summary(m: dict) -> None:
         )
 
 
-def _configure_crawl(p) -> None:
+def crawl_config(args) -> dict:
+    """The crawl sweep's configuration: defaults < the ``--config`` file < the flags given."""
+    from ojax.crawl.sweep import crawl_sweep_schema
+
+    return merge_config(crawl_sweep_schema(), args.config, given_flags(args, CRAWL_DEFAULTS))
+
+
+def _key(p, key: str, help: str, **kw) -> None:  # noqa: A002
+    """A flag that is also a TOML key: absent from the namespace unless given (SUPPRESS),
+    its real default in the help."""
+    help_ = f"{help} (default: {CRAWL_DEFAULTS[key]}; file key {key})"
     p.add_argument(
-        "--n-designs",
-        type=int_range(1),
-        default=1_000_000,
-        help="number of random designs (default 1e6)",
-    )
-    p.add_argument("--chunk", type=int_range(1), default=65536, help="designs per chunk")
-    p.add_argument("--seed", type=int, default=0, help="random seed of the design sample")
-    p.add_argument("--out", default="results/sweep_crawl", help="output folder")
-    p.add_argument("--theta0", type=float, default=0.1, help="least bent body angle (rad)")
-    p.add_argument("--theta1", type=float, default=0.5, help="most bent body angle (rad)")
-    p.add_argument("--n-half", type=int_range(2), default=8, help="samples per half cycle")
-    p.add_argument("--period", type=float, default=1.0, help="cycle period (s)")
-    p.add_argument("--top-k", type=int_range(1), default=10, help="rows of the best-design table")
-    p.add_argument("--refine-k", type=int, default=4, help="best designs to refine (0: none)")
-    p.add_argument("--refine-steps", type=int, default=100, help="Adam steps of the refinement")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument(
-        "--config",
-        default=None,
-        help="TOML file with these options and range.<field> = [lo, hi] (flags given win)",
-    )
-    p.add_argument(
-        "--solver",
-        choices=("newton", "closed"),
-        default="newton",
-        help="beta solver: implicit-diff Newton (default) or the closed form (same root)",
+        "--" + key.replace("_", "-"), dest=key, default=argparse.SUPPRESS, help=help_, **kw
     )
 
+
+def _configure_crawl(p) -> None:
+    p.add_argument(
+        "--config",
+        type=in_file,
+        default=None,
+        metavar="TOML",
+        help="TOML file with the keys below and range.<field> = [lo, hi]; a flag given "
+        "wins over the file, the file over the defaults",
+    )
+    p.add_argument("--out", type=out_dir, default="results/sweep_crawl", help="output folder")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="delete the finished chunks in OUT/chunks and start afresh (default: resume "
+        "them; a folder of another configuration is refused)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _key(p, "n_designs", "number of random designs", type=int_range(1))
+    _key(p, "chunk", "designs per chunk (a resume point)", type=int_range(1))
+    _key(p, "seed", "random seed of the design sample", type=int_range(0))
+    _key(p, "theta0", "least bent body angle (rad)", type=float)
+    _key(p, "theta1", "most bent body angle (rad)", type=float)
+    _key(p, "n_half", "samples per half cycle", type=int_range(2))
+    _key(p, "period", "cycle period (s)", type=float)
+    _key(p, "top_k", "rows of the best-design table", type=int_range(1))
+    _key(p, "refine_k", "best designs to refine (0: none)", type=int_range(0))
+    _key(p, "refine_steps", "Adam steps of the refinement", type=int_range(0))
+    _key(
+        p, "solver", "beta solver: implicit-diff Newton or the closed form (same root)",
+        choices=("newton", "closed"),
+    )  # fmt: skip
+    _key(
+        p, "rear", "reading of Eqs. 15-16: the rear leg as the mirror image of the front "
+        "one (MODEL.md erratum) or the signs as printed (for comparison)",
+        choices=REAR_READINGS,
+    )  # fmt: skip
+
     def run(args) -> int:
-        schema = crawl_sweep_schema()
-        cfg = load_config(args.config, schema) if args.config else validate_config({}, schema)
-        for key in ("n_designs", "chunk", "seed", "theta0", "theta1", "n_half", "period",
-                    "top_k", "refine_k", "refine_steps", "solver"):  # fmt: skip
-            if getattr(args, key) != p.get_default(key):  # a flag given on the command line
-                cfg[key] = validate_config({key: getattr(args, key)}, schema)[key]
+        from ojax.crawl.sweep import crawl_actuation, crawl_box
+
+        cfg = crawl_config(args)
         lo, hi = crawl_box(cfg)
         run_crawl_experiment(
             Path(args.out),
@@ -175,8 +258,10 @@ def _configure_crawl(p) -> None:
             refine_steps=cfg["refine_steps"],
             progress=not args.no_progress,
             solver=cfg["solver"],
+            rear=cfg["rear"],
             lo=lo,
             hi=hi,
+            overwrite=args.overwrite,
         )
         return 0
 

@@ -4,35 +4,34 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import NamedTuple
-
-import jax.numpy as jnp
-import numpy as np
+from typing import TYPE_CHECKING, NamedTuple
 
 import ojax
-from ojax.arm.hydro import projected_area_from_normal
-from ojax.arm.kinematics import arm_dh_table, arm_fk, dh_transform
-from ojax.cli._args import int_range
-from ojax.design import ArmDesign, Fluid
-from ojax.sweep.store import save_json_atomic, save_npz_atomic
-from ojax.swim.codesign import DESIGN_FIELDS, design_gradient, improve_design
-from ojax.swim.compare import (
-    compare_with_astar,
-    comparison_table,
-    gait_cycle_path,
-    gait_end_point,
-    seed_path,
-)
-from ojax.swim.paddle import paddle_force, paddle_state
-from ojax.swim.trajectory import DEFAULT_PERIOD, evaluate, path_times, time_grid
-from ojax.swim.trajopt import make_config
+from ojax.cli._args import int_range, out_dir
+from ojax.cli._io import note
+
+if TYPE_CHECKING:  # annotations only: the models are imported where they run
+    import numpy as np
+
+    from ojax.design import ArmDesign
+
+PROG = "ojax trajopt"
 
 
 # ------------------------------------------------------------- samples of the figures
-def stroke_samples(coef, design, fluid=None, period=DEFAULT_PERIOD, m: int = 200) -> dict:
+def stroke_samples(coef, design, fluid=None, period=None, m: int = 200) -> dict:
     """Per-sample t (s), q (rad), position (m), A_p (m^2), F_y (N) of a smooth stroke
-    (exact jvp velocities)."""
+    (exact jvp velocities); ``period`` (s) defaults to ``DEFAULT_PERIOD``."""
+    import jax.numpy as jnp
+    import numpy as np
+
+    from ojax.arm.hydro import projected_area_from_normal
+    from ojax.design import Fluid
+    from ojax.swim.paddle import paddle_force, paddle_state
+    from ojax.swim.trajectory import DEFAULT_PERIOD, evaluate, time_grid
+
     fluid = Fluid() if fluid is None else fluid
+    period = DEFAULT_PERIOD if period is None else period
     tr = evaluate(coef, time_grid(m, period, jnp.result_type(coef)), design, period)
     st = paddle_state(tr.q, tr.qd, design)
     F = np.asarray(paddle_force(st.velocity, st.normal, design, fluid))
@@ -45,11 +44,21 @@ def stroke_samples(coef, design, fluid=None, period=DEFAULT_PERIOD, m: int = 200
     }
 
 
-def polyline_samples(q_path, design, fluid=None, period=DEFAULT_PERIOD, m: int = 400) -> dict:
+def polyline_samples(q_path, design, fluid=None, period=None, m: int = 400) -> dict:
     """Samples of a closed grid polyline run at constant joint speed (as
     :func:`ojax.polyline_metrics`): q interpolated at m even times, q_dot the segment's
-    constant joint velocity (corners are not smoothed)."""
+    constant joint velocity (corners are not smoothed); ``period`` as
+    :func:`stroke_samples`."""
+    import jax.numpy as jnp
+    import numpy as np
+
+    from ojax.arm.hydro import projected_area_from_normal
+    from ojax.design import Fluid
+    from ojax.swim.paddle import paddle_force, paddle_state
+    from ojax.swim.trajectory import DEFAULT_PERIOD, path_times
+
     fluid = Fluid() if fluid is None else fluid
+    period = DEFAULT_PERIOD if period is None else period
     q_path = np.asarray(q_path, dtype=np.float64)
     if np.allclose(q_path[0], q_path[-1]):
         q_path = q_path[:-1]
@@ -73,6 +82,11 @@ def polyline_samples(q_path, design, fluid=None, period=DEFAULT_PERIOD, m: int =
 
 def arm_points(q, design: ArmDesign) -> np.ndarray:
     """(7, 3) frame origins of the arm (base, then after each DH row of Table 2) (m)."""
+    import jax.numpy as jnp
+    import numpy as np
+
+    from ojax.arm.kinematics import arm_dh_table, dh_transform
+
     table = np.asarray(arm_dh_table(jnp.asarray(q), design))
     links = np.asarray(dh_transform(table[:, 0], table[:, 1], table[:, 2], table[:, 3]))
     T = np.eye(4)
@@ -99,8 +113,16 @@ class StrokeFrames(NamedTuple):
     plate_side: float
 
 
-def stroke_frames(coef, design: ArmDesign, period=DEFAULT_PERIOD, frames: int = 30) -> StrokeFrames:
-    """``frames`` evenly timed frames of one stroke cycle: the DH chain of Eqs. 19-21."""
+def stroke_frames(coef, design: ArmDesign, period=None, frames: int = 30) -> StrokeFrames:
+    """``frames`` evenly timed frames of one stroke cycle: the DH chain of Eqs. 19-21
+    (``period`` as :func:`stroke_samples`)."""
+    import jax.numpy as jnp
+    import numpy as np
+
+    from ojax.arm.kinematics import arm_fk
+    from ojax.swim.trajectory import DEFAULT_PERIOD, evaluate, time_grid
+
+    period = DEFAULT_PERIOD if period is None else period
     tr = evaluate(coef, time_grid(frames, period, jnp.result_type(coef)), design, period)
     q = np.asarray(tr.q)
     return StrokeFrames(
@@ -113,6 +135,8 @@ def stroke_frames(coef, design: ArmDesign, period=DEFAULT_PERIOD, frames: int = 
 
 def astar_cycle(design: ArmDesign, n: int):
     """The A* cycle of :func:`ojax.plan_gait` (if that planner is installed), else a seed."""
+    from ojax.swim.compare import gait_cycle_path, gait_end_point, seed_path
+
     plan_gait = getattr(ojax, "plan_gait", None)
     if plan_gait is None:
         return seed_path(design, n), None, "seed (ojax.plan_gait unavailable)"
@@ -127,13 +151,22 @@ def run(
     paper_K: int = 10, fixed_length: bool = True,
 ) -> dict:  # fmt: skip
     """Compare, optimize, differentiate and plot for the default design; return metrics."""
-    from ojax.viz import trajopt as tp
+    import numpy as np
+
+    from ojax.design import ArmDesign, Fluid
+    from ojax.sweep.store import save_json_atomic, save_npz_atomic
+    from ojax.swim.codesign import DESIGN_FIELDS, design_gradient, improve_design
+    from ojax.swim.compare import compare_with_astar, comparison_table
+    from ojax.swim.trajopt import make_config
 
     out = Path(out)
     design, fluid = ArmDesign().validate(), Fluid().validate()
+    note(PROG, f"planning the A* gait on a {n}^3 joint grid ...")
     t0 = time.perf_counter()
     q_path, q_end, source = astar_cycle(design, n)
     t_plan = time.perf_counter() - t0
+    note(PROG, f"optimizing two strokes, K = {K} harmonics ({steps[0]} Adam + {steps[1]} L-BFGS "
+         "steps each; the first run compiles them) ...")  # fmt: skip
     t0 = time.perf_counter()
     cmp = compare_with_astar(design, q_path, fluid, q_end=q_end, K=K, steps=steps, paper_K=paper_K)
     t_opt = time.perf_counter() - t0
@@ -146,7 +179,9 @@ def run(
             f"{key:28s} {r['impulse'] * 1e3:9.3f} {r['thrust_impulse'] * 1e3:8.3f} "
             f"{r['drag_impulse'] * 1e3:8.3f} {r['paper_net'] * 1e6:12.3f}"
         )
-    # figures
+    note(PROG, f"drawing the figures into {out} ...")
+    from ojax.viz import trajopt as tp
+
     ws = ojax.workspace(design, 24)
     gaits = {
         "A* (grid)": polyline_samples(q_path, design, fluid),
@@ -163,9 +198,10 @@ def run(
     files = [str(out / f) for f in ("fig_trajopt_workspace.png", "fig_trajopt_joint_angles.png")]
     files.append(str(out / "fig_trajopt_force.png"))
     if gif:
+        note(PROG, f"animating {out / 'stroke.gif'} ...")
         frames = stroke_frames(cmp.impulse_opt.coef, design)
         files.append(str(tp.animate_stroke(frames, out / "stroke.gif")))
-    # co-design at the impulse optimum
+    note(PROG, f"co-design: the gradient at the optimum, then {design_steps} design step(s) ...")
     cfg = make_config(K=K, steps=steps)
     g = design_gradient(cmp.impulse_opt.coef, design, fluid, cfg)
     grads = {
@@ -182,6 +218,7 @@ def run(
     budget = {"b": 3.0, "L_s": 2.0, "L_p": 1.0}  # nominal arm length 3 b + 2 L_s + L_p fixed
     bloop = loop  # the fixed-length loop is skipped with fixed_length=False (--quick)
     if fixed_length:
+        note(PROG, f"co-design at a fixed arm length ({design_steps} design step(s)) ...")
         bloop = improve_design(
             design, cmp.impulse_opt.coef, fluid, cfg, steps=design_steps, budget=budget
         )
@@ -236,7 +273,7 @@ def run(
 
 def register(sub) -> None:
     p = sub.add_parser("trajopt", help="gradient stroke optimization beside the A* gait")
-    p.add_argument("--out", default="results/trajopt", help="output folder")
+    p.add_argument("--out", type=out_dir, default="results/trajopt", help="output folder")
     p.add_argument("--n", type=int_range(4, 64), default=21, help="A* grid points per joint")
     p.add_argument("--K", type=int_range(1, 12), default=3, help="Fourier harmonics")
     p.add_argument("--adam", type=int_range(0, 100_000), default=200, help="Adam steps")
@@ -253,5 +290,5 @@ def register(sub) -> None:
 
 def reproduce(out_dir: Path, quick: bool = False) -> dict:
     if quick:
-        return run(out_dir, n=9, K=2, steps=(40, 20), design_steps=1, paper_K=3, fixed_length=False)
+        return run(out_dir, n=8, K=2, steps=(40, 20), design_steps=1, paper_K=3, fixed_length=False)
     return run(out_dir)

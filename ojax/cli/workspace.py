@@ -4,26 +4,35 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
+from ojax.cli._args import int_range, out_dir
+from ojax.cli._io import note
 
-from ojax.arm.joint_space import Workspace, workspace
-from ojax.cli._args import int_range
-from ojax.design import ArmDesign
-from ojax.viz.common import MM, plot_workspace
+PROG = "ojax workspace"
+MM = 1e3
 
 
-def workspace_extents(ws: Workspace) -> dict:
-    """Min/max of the paddle position over the feasible grid, per axis, in m."""
+def workspace_extents(ws) -> dict:
+    """Min/max of the paddle position over the feasible grid of a :class:`ojax.Workspace`,
+    per axis, in m."""
+    import numpy as np
+
     p = np.asarray(ws.position)[np.asarray(ws.feasible)]
     return {ax: (float(p[:, i].min()), float(p[:, i].max())) for i, ax in enumerate("xyz")}
 
 
 def run(out: Path, n: int = 48) -> dict:
     """Evaluate the default design's workspace on an n^3 grid, plot it, return metrics."""
+    from ojax.arm.joint_space import workspace
+    from ojax.design import ArmDesign
+
+    note(PROG, f"evaluating the default arm on a {n}^3 joint grid ...")
     design = ArmDesign().validate()
     ws = workspace(design, n)
     ext = workspace_extents(ws)
     path = Path(out) / "fig_swimming_A_workspace.png"
+    note(PROG, f"drawing {path} ...")
+    from ojax.viz.common import plot_workspace
+
     plot_workspace(ws, path)
     print(f"workspace of the default arm, {n}^3 = {n**3} configurations:")
     for ax, (lo, hi) in ext.items():
@@ -44,12 +53,12 @@ def run(out: Path, n: int = 48) -> dict:
 
 def register(sub) -> None:
     p = sub.add_parser("workspace", help="arm workspace point cloud coloured by projected area")
-    p.add_argument("--out", default="results/workspace", help="output folder")
+    p.add_argument("--out", type=out_dir, default="results/workspace", help="output folder")
     p.add_argument(
         "--n",
         type=int_range(2, 1024, "grid points per joint"),
         default=48,
-        help="grid points per joint (default 48)",
+        help="grid points per joint",
     )
     p.set_defaults(func=lambda args: (run(Path(args.out), args.n), 0)[1])
 

@@ -8,6 +8,7 @@ design sweep, refinement and sweep experiment; it shares only the designs
 """
 
 from ojax.crawl.dynamics import (
+    ANCHORINGS,
     DEFAULT_ACTUATION,
     Actuation,
     CrawlCycle,
@@ -21,6 +22,7 @@ from ojax.crawl.dynamics import (
 from ojax.crawl.experiment import CrawlExperiment, crawl_experiment
 from ojax.crawl.forces import FIG6_MUS, Fig6Forces, fig6_forces
 from ojax.crawl.geometry import (
+    REAR_READINGS,
     BodyState,
     HalfCycle,
     LegEquivalent,
@@ -41,8 +43,10 @@ from ojax.crawl.sweep import (
 )
 
 __all__ = [
+    "ANCHORINGS",
     "DEFAULT_ACTUATION",
     "FIG6_MUS",
+    "REAR_READINGS",
     "SWEEP_HI",
     "SWEEP_LO",
     "Actuation",

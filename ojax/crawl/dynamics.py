@@ -23,6 +23,7 @@ from ojax.crawl.geometry import (
     MAX_LENGTH,
     BodyState,
     body_path,
+    check_rear,
     cog_offsets,
     crawl_envelope,
 )
@@ -192,7 +193,8 @@ class CrawlCycle(NamedTuple):
             (anchored foot: forward, sliding foot: backward); the sliding foot's is
             ``mu_toe F_R``, the anchored foot's is what Newton's x law needs.
         hold: smooth probability-like weight in [0, 1] that the anchored foot holds
-            (its sole friction capacity exceeds the required friction).
+            (its sole friction capacity exceeds the required friction); 1 under
+            ``anchoring="no_slip"``.
         stride: CoG advance per cycle (m), scalar.
         sway: vertical sway ``max y - min y`` (m), scalar.
         dy: CoG height change between the least and most bent state (m), scalar (Eq. 17).
@@ -255,8 +257,28 @@ def params_valid(d: CrawlDesign):
     return ok
 
 
+#: Anchoring models of :func:`crawl_cycle`: ``"slip"`` (default; the weaker contact slides,
+#: smoothed) or ``"no_slip"`` (the paper's kinematics: front foot anchored in the first
+#: half, rear foot in the second, whatever the frictions).
+ANCHORINGS = ("slip", "no_slip")
+
+
+def check_anchoring(anchoring) -> str:
+    """Return ``anchoring`` if it is one of :data:`ANCHORINGS`, else raise ValueError naming it."""
+    if not isinstance(anchoring, str) or anchoring not in ANCHORINGS:
+        raise ValueError(f"anchoring must be one of {ANCHORINGS}, got {anchoring!r}")
+    return anchoring
+
+
 def crawl_cycle(
-    theta, dT, design: CrawlDesign, *, g=G, tau=0.02, mirror_rear: bool = False
+    theta,
+    dT,
+    design: CrawlDesign,
+    *,
+    g=G,
+    tau=0.02,
+    rear: str = "mirror",
+    anchoring: str = "slip",
 ) -> CrawlCycle:
     """Simulate one periodic crawl cycle from actuation samples ``theta`` at spacing ``dT``.
 
@@ -264,19 +286,23 @@ def crawl_cycle(
     anchored) and phase 1 otherwise. The CoG moves by the difference of
     :func:`ojax.crawl.cog_offsets` of the anchored foot (Eqs. 15-16); accelerations by
     Eq. 7 (periodic), normal forces by Eq. 6 with the sliding toe's ``mu`` (the paper's
-    closure ``F_F = mu F_R``), friction per :class:`CrawlCycle`. Slip: where the anchored
-    sole cannot supply the friction Newton's law needs, the other foot becomes the
-    anchor; this is blended smoothly with the weight
-    ``hold = sigmoid(margin / (tau m g))`` (margin = sole capacity - required friction),
-    evaluated on the no-slip trajectory (one fixed-point pass, MODEL.md).
+    closure ``F_F = mu F_R``), friction per :class:`CrawlCycle`. Slip
+    (``anchoring="slip"``): where the anchored sole cannot supply the friction Newton's
+    law needs, the other foot becomes the anchor; this is blended smoothly with the
+    weight ``hold = sigmoid(margin / (tau m g))`` (margin = sole capacity - required
+    friction), evaluated on the no-slip trajectory (one fixed-point pass, MODEL.md).
+    ``anchoring="no_slip"``: the paper's kinematics, the front foot holds in phase 0 and
+    the rear foot in phase 1 (``hold = 1``), whatever the frictions.
 
     Arguments:
         theta: (K,) body angles over one cycle (rad), K >= 3.
         dT: sample spacing (s).
         design: :class:`ojax.CrawlDesign` (scalar leaves).
         g: gravitational acceleration (m/s^2).
-        tau: slip smoothing, as a fraction of the weight ``m g``.
-        mirror_rear: see :func:`ojax.crawl.cog_offsets`.
+        tau: slip smoothing, as a fraction of the weight ``m g`` (unused by ``"no_slip"``).
+        rear: ``"mirror"`` (default) or ``"printed"``, the reading of Eqs. 15-16, see
+            :func:`ojax.crawl.cog_offsets` (static).
+        anchoring: ``"slip"`` (default) or ``"no_slip"``, see :data:`ANCHORINGS` (static).
 
     Returns:
         :class:`CrawlCycle`.
@@ -285,14 +311,16 @@ def crawl_cycle(
         >>> import ojax
         >>> th = ojax.actuation_profile(0.1, 0.5, 16)
         >>> c = ojax.crawl_cycle(th, 1.0 / 32, ojax.CrawlDesign())
-        >>> bool(c.feasible), round(float(c.stride) * 1000, 2)
-        (True, 2.37)
+        >>> bool(c.feasible), round(float(c.stride) * 1000, 1)
+        (True, 29.0)
     """
+    check_rear(rear)
+    check_anchoring(anchoring)
     theta = jnp.asarray(theta)
     d = design.astype(jnp.result_type(theta, *jax.tree_util.tree_leaves(design)))
     theta = theta.astype(d.L.dtype)
     st = body_path(theta, d)
-    return _cycle(st, dT, d, g, tau, mirror_rear)
+    return _cycle(st, dT, d, g, tau, rear, anchoring)
 
 
 #: Largest change of beta between consecutive samples of a feasible cycle (rad): a
@@ -300,9 +328,9 @@ def crawl_cycle(
 MAX_BETA_STEP = 0.25
 
 
-def _cycle(st: BodyState, dT, d: CrawlDesign, g, tau, mirror_rear) -> CrawlCycle:
+def _cycle(st: BodyState, dT, d: CrawlDesign, g, tau, rear, anchoring) -> CrawlCycle:
     theta = st.theta
-    co = cog_offsets(st, d, mirror_rear)
+    co = cog_offsets(st, d, rear)
     nxt = jnp.roll(theta, -1)
     phase = jnp.where(nxt >= theta, 0, 1).astype(jnp.int32)
     dXf = jnp.roll(co.X_f, -1) - co.X_f
@@ -317,10 +345,14 @@ def _cycle(st: BodyState, dT, d: CrawlDesign, g, tau, mirror_rear) -> CrawlCycle
 
     y = co.Y
     ydd = second_difference(y, dT, 0.0)
-    x0, _, xdd0 = trajectory(dX_anchor)
-    _, _, _, margin0 = _forces(xdd0, ydd, phase, d, g)
-    hold = jax.nn.sigmoid(margin0 / (tau * d.mass * g))
-    x, stride, xdd = trajectory(hold * dX_anchor + (1.0 - hold) * dX_other)
+    if anchoring == "no_slip":
+        hold = jnp.ones_like(dX_anchor)
+        x, stride, xdd = trajectory(dX_anchor)
+    else:
+        _, _, xdd0 = trajectory(dX_anchor)
+        _, _, _, margin0 = _forces(xdd0, ydd, phase, d, g)
+        hold = jax.nn.sigmoid(margin0 / (tau * d.mass * g))
+        x, stride, xdd = trajectory(hold * dX_anchor + (1.0 - hold) * dX_other)
     gr, F_F_front, F_F_rear, _ = _forces(xdd, ydd, phase, d, g)
 
     env = crawl_envelope(st, d)
@@ -398,7 +430,8 @@ def crawl_objectives(
     actuation: Actuation = DEFAULT_ACTUATION,
     *,
     tau=0.02,
-    mirror_rear: bool = False,
+    rear: str = "mirror",
+    anchoring: str = "slip",
     max_iter: int = 40,
     solver: str = "newton",
 ) -> CrawlObjectives:
@@ -410,13 +443,15 @@ def crawl_objectives(
         design: :class:`ojax.CrawlDesign` (scalar leaves).
         actuation: :class:`Actuation` (static); default 0.1 -> 0.5 rad, 8 samples per
             half cycle, 1 s per cycle (MODEL.md).
-        tau, mirror_rear: see :func:`crawl_cycle`.
+        tau, rear, anchoring: see :func:`crawl_cycle` (``rear`` and ``anchoring`` static).
         max_iter: iteration bound of each beta solve.
         solver: ``"newton"`` or ``"closed"``, see :func:`ojax.body_state`.
 
     Returns:
         :class:`CrawlObjectives`.
     """
+    check_rear(rear)
+    check_anchoring(anchoring)
     theta = actuation.profile()
     n_half = actuation.n_half
     d = design.astype(jnp.result_type(theta, *jax.tree_util.tree_leaves(design)))
@@ -424,7 +459,7 @@ def crawl_objectives(
     half = body_path(theta[: n_half + 1].astype(d.L.dtype), d, max_iter=max_iter, solver=solver)
     idx = jnp.concatenate([jnp.arange(n_half + 1), jnp.arange(n_half - 1, 0, -1)])
     st = jax.tree_util.tree_map(lambda x: x[idx], half)
-    c = _cycle(st, actuation.dt, d, G, tau, mirror_rear)
+    c = _cycle(st, actuation.dt, d, G, tau, rear, anchoring)
     f = c.feasible
 
     def z(v):

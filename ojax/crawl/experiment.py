@@ -63,6 +63,7 @@ def crawl_experiment(
     refine_steps: int = 100,
     progress: bool = True,
     solver: str = "newton",
+    rear: str = "mirror",
     lo: CrawlDesign = SWEEP_LO,
     hi: CrawlDesign = SWEEP_HI,
     store_dir=None,
@@ -70,8 +71,8 @@ def crawl_experiment(
     """Crawl sweep, best-design table, friction finding and refinement of the best designs.
 
     Arguments:
-        n_designs, chunk, seed, actuation, solver, lo, hi, store_dir, progress: the sweep,
-            see :func:`ojax.run_crawl_sweep`.
+        n_designs, chunk, seed, actuation, solver, rear, lo, hi, store_dir, progress: the
+            sweep, see :func:`ojax.run_crawl_sweep` (``rear`` also for the refinement).
         top_k: rows of the best-design table (:func:`ojax.best_designs`).
         refine_k: the best designs to refine by Adam inside the box ``[lo, hi]`` (0: none).
         refine_steps: Adam steps of the refinement (:func:`ojax.refine_designs`).
@@ -82,7 +83,7 @@ def crawl_experiment(
     t0 = time.perf_counter()
     r = run_crawl_sweep(
         n_designs, chunk=chunk, seed=seed, actuation=actuation, progress=progress,
-        solver=solver, lo=lo, hi=hi, store_dir=store_dir,
+        solver=solver, rear=rear, lo=lo, hi=hi, store_dir=store_dir,
     )  # fmt: skip
     obj = r.objectives
     table = best_designs(r, top_k)
@@ -90,7 +91,9 @@ def crawl_experiment(
     if refine_k > 0 and r.n_feasible > 0:
         idx = np.array([row["index"] for row in table[:refine_k]])
         start = jax.tree_util.tree_map(lambda x: np.asarray(x)[idx], r.designs)
-        refinement = refine_designs(start, lo, hi, steps=refine_steps, actuation=actuation)
+        refinement = refine_designs(
+            start, lo, hi, steps=refine_steps, actuation=actuation, rear=rear
+        )
         ref_metrics = {
             "steps": refine_steps,
             "stride0_mm": (refinement.stride0 * 1e3).tolist(),
@@ -122,6 +125,7 @@ def crawl_experiment(
             k: float(v) if k != "n_half" else int(v) for k, v in actuation._asdict().items()
         },
         "solver": solver,
+        "rear": rear,
         "best": table,
         "friction_finding": friction_finding(r),
         "refinement": ref_metrics,

@@ -5,8 +5,11 @@ Conventions (SI; see MODEL.md "Crawling"): ``theta`` is the circumference (inscr
 angle of the body arc, so an arc of length ``L`` has chord ``a = (L/theta) sin theta``
 (Eq. 13) and radius ``L / (2 theta)``. ``alpha_f``, ``alpha_r`` are the leg inclinations,
 ``beta`` the chord inclination (front end up is positive). ``l cos alpha'`` is the height
-of a body end above the ground and ``l sin alpha'`` its horizontal offset ahead of the
-foot (the reading of Eqs. 12, 15 and 17).
+of a body end above the ground and ``l sin alpha'`` its horizontal offset from its foot
+(the reading of Eqs. 12, 15 and 17): the front end lies ahead of the front foot; the rear
+end behind the rear foot with the rear leg the mirror image of the front one
+(``rear="mirror"``, the default), ahead of it with Eqs. 15-16 as printed
+(``rear="printed"``).
 """
 
 from __future__ import annotations
@@ -316,17 +319,42 @@ class CogOffsets(NamedTuple):
     Y: jax.Array
 
 
-def cog_offsets(state: BodyState, design: CrawlDesign, mirror_rear: bool = False) -> CogOffsets:
+#: Readings of the rear leg in Eqs. 15-16 (:func:`cog_offsets`): ``"mirror"`` (default, the
+#: rear leg the mirror image of the front one, MODEL.md erratum) or ``"printed"``.
+REAR_READINGS = ("mirror", "printed")
+
+
+def check_rear(rear) -> str:
+    """Return ``rear`` if it is one of :data:`REAR_READINGS`, else raise ValueError naming it.
+
+    ``rear`` is static configuration (a Python string), never a traced value.
+    """
+    if not isinstance(rear, str) or rear not in REAR_READINGS:
+        raise ValueError(f"rear must be one of {REAR_READINGS}, got {rear!r}")
+    return rear
+
+
+def cog_offsets(state: BodyState, design: CrawlDesign, rear: str = "mirror") -> CogOffsets:
     """CoG offsets whose differences are Eqs. 15-16 (x) and Eq. 17 corrected (y).
 
     The rolling terms ``r alpha'`` are Eq. 16; the chord terms ``a/2 cos beta`` put the
-    CoG at the chord midpoint (Eq. 15). ``mirror_rear=True`` flips the sign of the rear
-    leg's horizontal terms (the rear leg as the mirror image of the front one, which
-    Eq. 14's symmetric form suggests; Eq. 15-16 as printed use the same sign for both
-    legs; MODEL.md).
+    CoG at the chord midpoint (Eq. 15).
+
+    Arguments:
+        state: :class:`BodyState` (any shape).
+        design: :class:`ojax.CrawlDesign`, broadcast against ``state``.
+        rear: ``"mirror"`` (default; erratum of Eqs. 15-16, MODEL.md): Eq. 14's opposite
+            signs of beta make the legs mirror images, each perpendicular to its body end,
+            so the rear end sits at ``-l_r sin alpha_r'`` from the rear foot and the rear
+            foot rolls the other way: ``X_r = -(l_r sin alpha_r' + r_r alpha_r') + a/2 cos
+            beta``. ``"printed"``: both legs' horizontal terms with the printed sign,
+            ``X_r = l_r sin alpha_r' + r_r alpha_r' + a/2 cos beta``. Static.
+
+    Returns:
+        :class:`CogOffsets` (m), ``state``'s shape.
     """
+    s = -1.0 if check_rear(rear) == "mirror" else 1.0
     half = 0.5 * state.chord * jnp.cos(state.beta)
-    s = -1.0 if mirror_rear else 1.0
     X_f = state.l_f * jnp.sin(state.alpha_f_eq) + design.r_f * state.alpha_f_eq - half
     X_r = s * (state.l_r * jnp.sin(state.alpha_r_eq) + design.r_r * state.alpha_r_eq) + half
     Y = 0.5 * (state.l_f * jnp.cos(state.alpha_f_eq) + state.l_r * jnp.cos(state.alpha_r_eq))
@@ -334,7 +362,7 @@ def cog_offsets(state: BodyState, design: CrawlDesign, mirror_rear: bool = False
 
 
 def half_cycle_displacement(
-    theta0, theta1, design: CrawlDesign, *, mirror_rear: bool = False
+    theta0, theta1, design: CrawlDesign, *, rear: str = "mirror"
 ) -> HalfCycle:
     """CoG displacements of one crawl cycle between body angles theta0 and theta1.
 
@@ -343,29 +371,34 @@ def half_cycle_displacement(
     theta0; subscripts 0/1 are the states at theta0/theta1) and Eq. 17.
 
     ``dx_1 = l_1^f sin a_1^f' - l_0^f sin a_0^f' + a_0/2 cos b_0 - a_1/2 cos b_1 + r^f (a_1^f' - a_0^f')``,
-    ``dx_2 = l_0^r sin a_0^r' - l_1^r sin a_1^r' + a_0/2 cos b_0 - a_1/2 cos b_1 + r^r (a_0^r' - a_1^r')``,
-    ``dy`` = change of the CoG height (mean of the end heights; Eq. 17 as printed
-    subtracts the two end heights, returned as ``dy_printed``; MODEL.md).
+    ``dx_2 = s (l_0^r sin a_0^r' - l_1^r sin a_1^r' + r^r (a_0^r' - a_1^r')) + a_0/2 cos b_0 - a_1/2 cos b_1``
+    with ``s = -1`` for ``rear="mirror"`` (default, MODEL.md erratum) and ``s = +1`` for
+    ``rear="printed"`` (Eqs. 15-16 as printed); ``dy`` = change of the CoG height (mean
+    of the end heights; Eq. 17 as printed subtracts the two end heights, returned as
+    ``dy_printed``; MODEL.md).
 
     Arguments:
         theta0, theta1: body angles (rad), broadcastable.
         design: :class:`ojax.CrawlDesign`.
-        mirror_rear: see :func:`cog_offsets` (default False: Eqs. 15-16 as printed).
+        rear: ``"mirror"`` or ``"printed"``, see :func:`cog_offsets` (static).
 
     Returns:
         :class:`HalfCycle`; the stride of a no-slip cycle is ``dx_1 + dx_2``.
 
     Example:
         >>> import ojax
-        >>> hc = ojax.half_cycle_displacement(0.1, 0.5, ojax.CrawlDesign())
-        >>> round(float(hc.dx_1 + hc.dx_2) * 1000, 3)  # mm per cycle
-        2.369
+        >>> d = ojax.CrawlDesign()
+        >>> hc = ojax.half_cycle_displacement(0.1, 0.5, d)
+        >>> hp = ojax.half_cycle_displacement(0.1, 0.5, d, rear="printed")
+        >>> round(float(hc.dx_1 + hc.dx_2) * 1000, 2), round(float(hp.dx_1 + hp.dx_2) * 1000, 2)
+        (29.02, 2.37)
     """
+    check_rear(rear)
     theta0, theta1 = jnp.broadcast_arrays(jnp.asarray(theta0), jnp.asarray(theta1))
     s0 = body_state(theta0, design)
     s1 = body_state(theta1, design)
-    c0 = cog_offsets(s0, design, mirror_rear)
-    c1 = cog_offsets(s1, design, mirror_rear)
+    c0 = cog_offsets(s0, design, rear)
+    c1 = cog_offsets(s1, design, rear)
     e0 = s0.l_f * jnp.cos(s0.alpha_f_eq) - s0.l_r * jnp.cos(s0.alpha_r_eq)
     e1 = s1.l_f * jnp.cos(s1.alpha_f_eq) - s1.l_r * jnp.cos(s1.alpha_r_eq)
     return HalfCycle(

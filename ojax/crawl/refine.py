@@ -19,7 +19,7 @@ import numpy as np
 import optax
 
 from ojax.crawl.dynamics import DEFAULT_ACTUATION, Actuation, crawl_cycle, crawl_objectives
-from ojax.crawl.geometry import MAX_HEIGHT, MAX_LENGTH
+from ojax.crawl.geometry import MAX_HEIGHT, MAX_LENGTH, check_rear
 from ojax.design import CrawlDesign
 
 
@@ -52,7 +52,7 @@ def _from_u(u, lo, hi):
 
 
 @lru_cache(maxsize=8)
-def _functions(actuation: Actuation, margin, weight, lr):
+def _functions(actuation: Actuation, margin, weight, lr, rear):
     """Jitted step / evaluation for one configuration (cached: compiled once per config)."""
     theta = actuation.profile()
     dT = actuation.dt
@@ -63,7 +63,7 @@ def _functions(actuation: Actuation, margin, weight, lr):
 
     def loss(u, lo, hi):
         d = design_of(u, lo, hi)
-        c = crawl_cycle(theta, dT, d)
+        c = crawl_cycle(theta, dT, d, rear=rear)
         mg = d.mass * 9.8
         f_min = jnp.minimum(c.F_R_front, c.F_R_rear).min()
         pen = (
@@ -79,7 +79,7 @@ def _functions(actuation: Actuation, margin, weight, lr):
         return -c.stride + weight * pen + 0.01 * not_conv
 
     def evaluate1(u, lo, hi):
-        return crawl_objectives(design_of(u, lo, hi), actuation)
+        return crawl_objectives(design_of(u, lo, hi), actuation, rear=rear)
 
     evaluate = jax.jit(jax.vmap(evaluate1, in_axes=(0, None, None)))
 
@@ -105,6 +105,7 @@ def refine_designs(
     actuation: Actuation = DEFAULT_ACTUATION,
     margin: float = 0.005,
     weight: float = 1e5,
+    rear: str = "mirror",
 ) -> Refinement:
     """Maximize the stride of each design by Adam, inside the box and the envelope.
 
@@ -118,6 +119,8 @@ def refine_designs(
         margin: relative safety margin on the envelope and contact penalties.
         weight: penalty weight (the penalties are squared violations in m, or N/100 for
             the contact force; stride is in m).
+        rear: reading of Eqs. 15-16, ``"mirror"`` (default) or ``"printed"`` (see
+            :func:`ojax.crawl.cog_offsets`).
 
     Returns:
         :class:`Refinement`.
@@ -125,8 +128,9 @@ def refine_designs(
     if steps < 0:
         raise ValueError(f"steps must be >= 0 (valid range [0, inf)), got {steps}")
     a = actuation.validate()
+    check_rear(rear)
     key = Actuation(float(a.theta0), float(a.theta1), int(a.n_half), float(a.period))
-    opt, step, evaluate, design_of = _functions(key, float(margin), float(weight), float(lr))
+    opt, step, evaluate, design_of = _functions(key, float(margin), float(weight), float(lr), rear)
     lo_b = jax.tree_util.tree_map(jnp.asarray, lo)
     hi_b = jax.tree_util.tree_map(jnp.asarray, hi)
     u = jax.tree_util.tree_map(lambda x, a, b: _to_u(jnp.asarray(x), a, b), designs, lo_b, hi_b)

@@ -16,9 +16,10 @@ import jax
 import numpy as np
 
 from ojax.crawl.dynamics import DEFAULT_ACTUATION, Actuation, CrawlObjectives, crawl_objectives
+from ojax.crawl.geometry import REAR_READINGS, check_rear
 from ojax.design import CrawlDesign
 from ojax.sweep.config import Param
-from ojax.sweep.runner import pareto_mask, run_sweep, uniform_batch
+from ojax.sweep.runner import pareto_mask, run_sweep
 from ojax.sweep.store import ChunkStore
 
 _MM = 1e-3
@@ -76,22 +77,29 @@ def run_crawl_sweep(
     mesh=None,
     progress: bool = True,
     solver: str = "newton",
+    rear: str = "mirror",
     store_dir=None,
+    overwrite: bool = False,
 ) -> CrawlSweep:
     """Sweep ``n_designs`` random designs (uniform in the box ``[lo, hi]``).
 
     Arguments:
         n_designs: number of designs (>= 1).
         chunk: designs per jitted chunk.
-        seed: NumPy seed of the design sample.
+        seed: seed of the design sample: the sample of :func:`ojax.uniform_batch`, drawn
+            chunk by chunk (:func:`sample_designs`).
         actuation: :class:`ojax.crawl.Actuation` (validated: ``0 <= theta0 < theta1 <=
             1.5`` rad, ``n_half >= 2``, ``period > 0`` s).
         lo, hi: the sweep box.
         mesh: device mesh (default all devices).
         progress: tqdm bar.
         solver: beta solver, ``"newton"`` (default) or ``"closed"`` (see :func:`ojax.body_state`).
+        rear: reading of Eqs. 15-16, ``"mirror"`` (default) or ``"printed"`` (see
+            :func:`ojax.crawl.cog_offsets`).
         store_dir: folder of finished chunks (:class:`ojax.sweep.ChunkStore`): the
             sweep then resumes from its last finished chunk when run again.
+        overwrite: with ``store_dir``, delete its manifest and chunks and start afresh
+            (a folder of another configuration is then taken over).
 
     Returns:
         :class:`CrawlSweep`.
@@ -104,24 +112,26 @@ def run_crawl_sweep(
     actuation.validate()
     if solver not in ("newton", "closed"):
         raise ValueError(f"solver must be 'newton' or 'closed', got {solver!r}")
-    designs = uniform_batch(lo, hi, n_designs, seed)
+    check_rear(rear)
+    designs = sample_designs(lo, hi, n_designs, seed, block=chunk)
     theta0, theta1, n_half, period = actuation
     act32 = Actuation(np.float32(theta0), np.float32(theta1), int(n_half), np.float32(period))
-    fn = partial(crawl_objectives, actuation=act32, solver=solver)
+    fn = partial(crawl_objectives, actuation=act32, solver=solver, rear=rear)
     store = None
     if store_dir is not None:
         key = dict(n_designs=n_designs, chunk=chunk, seed=seed, theta0=theta0, theta1=theta1,
-                   n_half=n_half, period=period, solver=solver,
+                   n_half=n_half, period=period, solver=solver, rear=rear,
                    lo=[float(x) for x in jax.tree_util.tree_leaves(lo)],
                    hi=[float(x) for x in jax.tree_util.tree_leaves(hi)],
                    n_devices=len(jax.devices()) if mesh is None else mesh.size)  # fmt: skip
 
-        def store(n_chunks):
-            return ChunkStore(store_dir, key, n_chunks)
+        def store(n_chunks, overwrite=False):
+            return ChunkStore(store_dir, key, n_chunks, overwrite=overwrite)
 
     res = run_sweep(
-        fn, designs, chunk=chunk, mesh=mesh, progress=progress, desc="crawl sweep", store=store
-    )
+        fn, designs, chunk=chunk, mesh=mesh, progress=progress, desc="crawl sweep", store=store,
+        overwrite=overwrite and store is not None, finite=True,
+    )  # fmt: skip
     obj = res.outputs
     pareto = pareto_mask(obj.stride, obj.sway, obj.feasible)
     return CrawlSweep(
@@ -135,6 +145,67 @@ def run_crawl_sweep(
         compile_s=res.compile_s,
         run_s=res.run_s,
     )
+
+
+def sample_designs(lo, hi, n: int, seed: int = 0, start: int = 0, stop=None, *, block=65536):
+    """Rows ``[start, stop)`` of ``ojax.uniform_batch(lo, hi, n, seed)``, bit for bit.
+
+    The sample is drawn ``block`` rows at a time, each block straight from its place in
+    the random stream (NumPy's PCG64, advanced to the block's first draw), so the host
+    holds the float64 draws of one block only and any block can be drawn on its own:
+    rows ``[a, b)`` depend on ``(lo, hi, n, seed, a, b)`` alone, whatever the chunking.
+
+    Arguments:
+        lo, hi: pytrees of the same structure (e.g. two :class:`ojax.CrawlDesign`), hi >= lo.
+        n: size of the whole sample (>= 1); ``seed``: its random seed.
+        start, stop: the rows to draw (default all: ``[0, n)``).
+        block: rows drawn at a time (>= 1).
+
+    Returns:
+        A pytree like ``lo`` with leaves of shape (stop - start, *leaf_shape), lo's dtype.
+    """
+    stop = n if stop is None else stop
+    if n < 1:
+        raise ValueError(f"n_designs must be >= 1 (valid range [1, inf)), got {n}")
+    if not 0 <= start <= stop <= n or block < 1:
+        raise ValueError(f"rows [{start}, {stop}) of {n} in blocks of {block}: out of range")
+    lo_l, tree = jax.tree_util.tree_flatten(lo)
+    hi_l = jax.tree_util.tree_leaves(hi)
+    out, offset = [], 0  # offset: draws of the leaves before this one (uniform_batch's order)
+    for a, b in zip(lo_l, hi_l, strict=True):
+        a, b = np.asarray(a), np.asarray(b)
+        if np.any(b < a):
+            raise ValueError(f"uniform_batch: hi must be >= lo, got lo={a}, hi={b}")
+        size = int(np.prod(a.shape, dtype=np.int64))
+        leaf = np.empty((stop - start, *a.shape), a.dtype)
+        for s in range(start, stop, block):
+            m = min(block, stop - s)
+            bits = np.random.PCG64(seed)
+            bits.advance(offset + s * size)
+            u = np.random.Generator(bits).random((m, *a.shape))
+            leaf[s - start : s - start + m] = (a + (b - a) * u).astype(a.dtype)
+        out.append(leaf)
+        offset += n * size
+    return jax.tree_util.tree_unflatten(tree, out)
+
+
+#: Bytes per design of the objectives (:class:`ojax.CrawlObjectives`: five float32 values
+#: and five flags) and of a design (:data:`SWEEP_LO`'s leaves).
+OBJECTIVE_BYTES = 5 * 4 + 5 * 1
+DESIGN_BYTES = sum(np.asarray(x).nbytes for x in jax.tree_util.tree_leaves(SWEEP_LO))
+
+
+def sweep_footprint(n_designs: int) -> tuple[int, int]:
+    """Estimated (disk, host memory) bytes of a sweep of ``n_designs`` and its result files.
+
+    Disk: the chunk store (objectives) and ``crawl_sweep.npz`` (designs, objectives,
+    Pareto mask). Memory: the batch of designs, the outputs per chunk and concatenated,
+    and the index arrays of the best-design table.
+    """
+    n = int(n_designs)
+    disk = n * (DESIGN_BYTES + 2 * OBJECTIVE_BYTES + 1)
+    memory = n * (DESIGN_BYTES + 2 * OBJECTIVE_BYTES + 1 + 24)
+    return disk, memory
 
 
 def design_row(designs: CrawlDesign, i: int) -> dict:
@@ -219,6 +290,7 @@ def crawl_sweep_schema():
         "refine_k": Param("int", 4, 0, 100),
         "refine_steps": Param("int", 100, 0, 100_000),
         "solver": Param("str", "newton", choices=("newton", "closed")),
+        "rear": Param("str", "mirror", choices=REAR_READINGS),
     }
     for f in FIELDS:
         lo, hi = float(getattr(SWEEP_LO, f)), float(getattr(SWEEP_HI, f))

@@ -8,19 +8,27 @@ World frame: x forward (crawling and swimming direction), y to the left, z up.
   body hinges get ``2 theta / N_SEG`` each and the two leg hinges at the ends
   ``theta / N_SEG`` each, so the end tangents turn by ``theta`` each (``2 theta`` in all),
   as the arc's do. Positive ``theta`` arches the body upwards.
-* Legs (Fig. 4A): a leg capsule of length ``h`` perpendicular to the body end, a passive
-  ankle (hinge about y), and a foot whose toe (front) and sole (rear) are separate geoms
-  of radius ``r`` at ``+-(b - r)`` across and ``H`` below the ankle, each with its own
-  friction (``mu_toe_*``, ``mu_sole_*``); toe and sole are capsules across the foot
-  (along y, half-width ``FOOT_HALF_WIDTH``) so the robot stands on four lines. See MODEL.md ("MuJoCo MJX") for why the ankle.
+* Legs (Fig. 4A, Eqs. 8-11, 14, 16): rigid, perpendicular to the body end (the leg hinge
+  is a servo of the bend, no ankle). Each leg is the equivalent leg of Eqs. 8-9, a capsule
+  from the body end to the point ``h + H + r`` along the leg and ``b - r`` towards the
+  body centre, and ends in the foot: a toe arc of radius ``r`` centred there (a capsule
+  across the foot, along y, half-width ``FOOT_HALF_WIDTH``), so the robot stands on two
+  lines. Rolling without slip on that arc moves the body end by exactly Eqs. 8-9 plus
+  Eq. 16's ``r alpha'`` (mirror reading); the body ends stand ``r`` higher than
+  ``l cos alpha'``. The toe and the sole (Fig. 5) are the arc's two frictional
+  surfaces: the floor pair of a foot carries ``mu_sole_*`` here, and the crawl rollouts
+  switch it per half cycle (:mod:`ojax.mjx.crawl_rollout`). Floor pairs use
+  ``FLOOR_SOLREF``. See MODEL.md ("MuJoCo MJX").
 * Arms: two arms of three Kresling towers. Each tower is a hinge (twist ``q_i``, relative to
   ``theta_int``) plus a slide (height change) along the same axis, coupled by a joint
   equality ``s_i = P(q_i)``: a quartic least-squares fit of Eq. 18,
   ``H(theta_int + q) - H(theta_int)``, over ``[q_min, q_max]`` (its maximum error is
-  returned by :func:`slide_coupling`). The frames follow the corrected DH table of
-  :func:`ojax.arm_dh_table`, so the paddle frame equals Eq. 21 (:func:`ojax.arm_fk`). The
-  left arm's base frame is (x up, y forward, z left); the right arm is its exact mirror
-  image through the x-z plane (same ``q`` gives the mirrored pose).
+  returned by :func:`slide_coupling`). The frames follow the chain of Eq. 21 and the
+  paddle body is turned about its axis by Table 2's offsets (``PADDLE_TWIST``), so the
+  paddle frame equals :func:`ojax.arm_fk`. The left arm's base frame is (x up, y forward,
+  z left), at the torso's side, its origin (the first joint) ``ARM_JOINT_HEIGHT`` above
+  the torso's underside; the right arm is its exact mirror image through the x-z plane
+  (same ``q`` gives the mirrored pose).
 * Paddles: a square plate (box) of area ``plate_area`` at the end frame, normal ``x_end``.
 
 Collision pairs are listed explicitly with ``<pair>`` (``contype = conaffinity = 0`` on
@@ -39,14 +47,21 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ojax.arm.kinematics import PADDLE_TWIST
 from ojax.design import ArmDesign, CrawlDesign
 
 #: Number of capsules of the body (odd: the middle one is the torso carrying the arms).
 N_SEG = 3
 #: Body capsule radius (m); the paper gives none (MODEL.md).
 BODY_RADIUS = 0.010
-#: Half-width (along y) of the toe and sole capsules of a foot (m); the paper gives none.
+#: Height of each arm's first joint (the arm base frame) above the body's baseline, the
+#: underside of the torso (m); paper: "maintaining a 10 mm distance from the baseline".
+ARM_JOINT_HEIGHT = 0.010
+#: Half-width (along y) of the toe arc (capsule) of a foot (m); the paper gives none.
 FOOT_HALF_WIDTH = 0.012
+#: solref (time constant s, damping ratio) of the floor pairs: a stiff, overdamped contact
+#: (MuJoCo's default 0.02 s, 1 lets the robot rock on its two foot lines; MODEL.md).
+FLOOR_SOLREF = (0.005, 3.0)
 #: Leg capsule radius (m).
 LEG_RADIUS = 0.003
 #: Radius of the rigid links L_s / L_p between towers (m).
@@ -62,7 +77,9 @@ MODES = ("full", "crawl", "swim")
 ARM_MOVING = ("t1", "l1", "t2", "l2", "plate")
 ARM_GEOMS = ("t0", "l0", "t1", "l1", "t2", "l2", "plate")
 BODY_GEOMS = ("torso", "seg_f", "seg_r")
-LEG_GEOMS = ("leg_f", "leg_r", "toe_f", "sole_f", "toe_r", "sole_r")
+LEG_GEOMS = ("leg_f", "leg_r", "foot_f", "foot_r")
+#: The foot geoms (toe arcs) that touch the floor, front then rear.
+FOOT_GEOMS = ("foot_f", "foot_r")
 #: Contact categories reported by the contact check.
 CATEGORIES = ("arm_body", "arm_arm", "arm_leg", "arm_ground")
 
@@ -232,7 +249,8 @@ class _Arm:
         out.append(self.hinge(2) + self.slide(2))
         out.append(self.capsule("t2", [0, 0, 0.5 * rt], [0, 0, H - 0.5 * rt], rt))
         out.append(self.capsule("l2", [0, 0, H], [0, 0, H + L_p], LINK_RADIUS))
-        out.append(self.body("paddle", [0, 0, H + L_p], np.eye(3)))
+        # Table 2's offsets turn the paddle frame about z_end (ojax.arm_fk's frame)
+        out.append(self.body("paddle", [0, 0, H + L_p], _Rz(PADDLE_TWIST)))
         out.append(f'<site name="paddle_{self.side}" pos="0 0 0" size="0.002"/>')
         out.append(
             f'<geom name="plate_{self.side}" type="box" size="{0.5 * PLATE_THICKNESS:.9g} '
@@ -243,48 +261,51 @@ class _Arm:
 
 
 def body_offsets(crawl: CrawlDesign) -> dict:
-    """Geometry of the body chain (m): segment length, torso height, foot offsets."""
+    """Geometry of the body chain (m): segment length ``seg`` and the torso height ``z0``.
+
+    ``z0 = h_f + H_f + 2 r_f``: the front toe arc's centre lies ``h + H + r`` below the
+    straight body, its bottom ``r`` lower.
+    """
     L = _f(crawl.L)
     seg = L / N_SEG
-    z0 = _f(crawl.h_f) + _f(crawl.H_f) + _f(crawl.r_f)
+    z0 = _f(crawl.h_f) + _f(crawl.H_f) + 2.0 * _f(crawl.r_f)
     return dict(seg=seg, z0=z0)
 
 
-def _leg(side: str, crawl: CrawlDesign, m: float, mass: float, mode: str) -> str:
-    """Leg + ankle + foot of side 'f' or 'r' in the frame of the end-segment tip."""
+def toe_centre(crawl: CrawlDesign, side: str) -> tuple[float, float]:
+    """Centre of a foot's toe arc in the leg frame (m): ``(x, z)`` from the body end.
+
+    ``x = -+(b - r)`` (towards the body centre: backwards for the front leg ``"f"``,
+    forwards for the rear leg ``"r"``), ``z = -(h + H + r)``: the end of the equivalent
+    leg of Eqs. 8-11 on a straight body.
+    """
     h, H, b, r = (_f(getattr(crawl, f"{k}_{side}")) for k in ("h", "H", "b", "r"))
-    mu_toe, mu_sole = _f(getattr(crawl, f"mu_toe_{side}")), _f(getattr(crawl, f"mu_sole_{side}"))
+    sgn = 1.0 if side == "f" else -1.0
+    return -sgn * (b - r), -(h + H + r)
+
+
+def _leg(side: str, crawl: CrawlDesign, mass: float, mode: str) -> str:
+    """Rigid leg and toe arc of side 'f' or 'r' in the frame of the end-segment tip."""
+    r = _f(getattr(crawl, f"r_{side}"))
+    mu_sole = _f(getattr(crawl, f"mu_sole_{side}"))
     sgn = 1.0 if side == "f" else -1.0  # rear chain bends about -y
     w = FOOT_HALF_WIDTH
+    x_c, z_c = toe_centre(crawl, side)
     hinge = (
         f'<joint name="bend_leg_{side}" type="hinge" axis="0 {sgn:g} 0" armature="1e-5" '
         f'damping="1e-3"/>'
         if mode != "swim"
         else ""
     )
-    ankle = (
-        f'<joint name="ankle_{side}" type="hinge" axis="0 1 0" range="-0.9 0.9" limited="true" '
-        'armature="1e-5" damping="1e-4" stiffness="1e-4"/>'
-        if mode != "swim"
-        else ""
-    )
-    # friction per geom: the pair elements below carry it; geom friction kept for the viewer
+    # friction: the floor pair below carries it (the rollouts switch toe / sole per half)
     return (
         f'<body name="leg_{side}" pos="0 0 0">{hinge}'
-        f'<geom name="leg_{side}" type="capsule" fromto="0 0 0 0 0 {-h:.9g}" '
+        f'<geom name="leg_{side}" type="capsule" fromto="0 0 0 {x_c:.9g} 0 {z_c:.9g}" '
         f'size="{LEG_RADIUS:.9g}" mass="{mass * MASS_FRACTIONS["leg"]:.9g}" rgba="0.4 0.4 0.4 1"/>'
-        f'<body name="foot_{side}" pos="0 0 {-h:.9g}">{ankle}'
-        f'<geom name="toe_{side}" type="capsule" fromto="{b - r:.9g} {-w:.9g} {-H:.9g} '
-        f'{b - r:.9g} {w:.9g} {-H:.9g}" size="{r:.9g}" '
-        f'friction="{mu_toe:.9g} 0.005 0.0001" '
-        f'mass="{0.5 * mass * MASS_FRACTIONS["foot"]:.9g}" rgba="0.9 0.2 0.2 1"/>'
-        f'<geom name="sole_{side}" type="capsule" fromto="{-(b - r):.9g} {-w:.9g} {-H:.9g} '
-        f'{-(b - r):.9g} {w:.9g} {-H:.9g}" size="{r:.9g}" '
-        f'friction="{mu_sole:.9g} 0.005 0.0001" '
-        f'mass="{0.5 * mass * MASS_FRACTIONS["foot"]:.9g}" rgba="0.2 0.8 0.2 1"/>'
-        f'<geom name="foot_{side}" type="capsule" fromto="{b - r:.9g} 0 {-H:.9g} '
-        f'{-(b - r):.9g} 0 {-H:.9g}" size="{0.4 * r:.9g}" mass="1e-6" group="3" '
-        f'contype="0" conaffinity="0" rgba="0.5 0.5 0.5 0.5"/>'
+        f'<body name="foot_{side}" pos="{x_c:.9g} 0 {z_c:.9g}">'
+        f'<geom name="foot_{side}" type="capsule" fromto="0 {-w:.9g} 0 0 {w:.9g} 0" '
+        f'size="{r:.9g}" friction="{mu_sole:.9g} 0.005 0.0001" '
+        f'mass="{mass * MASS_FRACTIONS["foot"]:.9g}" rgba="0.9 0.2 0.2 1"/>'
         f"</body></body>"
     )
 
@@ -359,8 +380,9 @@ def robot_mjcf(
         w = _Arm(side, arm, mass * mf["arm"], arm_joints, q_arm)
         R_base = A_L if side == "L" else _S @ A_L @ _S
         y = BODY_RADIUS if side == "L" else -BODY_RADIUS
+        z = ARM_JOINT_HEIGHT - BODY_RADIUS  # first joint 10 mm above the torso's underside
         arms.append(
-            f'<body name="arm_base_{side}" pos="0 {y:.9g} 0" quat="{_quat(R_base)}">'
+            f'<body name="arm_base_{side}" pos="0 {y:.9g} {z:.9g}" quat="{_quat(R_base)}">'
             f"{w.xml()}</body>"
         )
 
@@ -378,7 +400,7 @@ def robot_mjcf(
             f'<geom name="seg_{side}" type="capsule" fromto="0 0 0 {sgn * seg:.9g} 0 0" '
             f'size="{BODY_RADIUS:.9g}" mass="{mass * mf["segment"]:.9g}" rgba="0.8 0.8 0.7 1"/>'
             f'<body name="tip_{side}" pos="{sgn * seg:.9g} 0 0">'
-            f"{_leg(side, crawl, 0.0, mass, mode)}</body></body>"
+            f"{_leg(side, crawl, mass, mode)}</body></body>"
         )
 
     if mode == "swim":
@@ -404,12 +426,13 @@ def robot_mjcf(
 
     def pair(g1, g2, friction=None):
         fr = f' friction="{friction:.9g} {friction:.9g} 0.005 0.0001 0.0001"' if friction else ""
+        if g1 == "floor":
+            fr += f' solref="{FLOOR_SOLREF[0]:.9g} {FLOOR_SOLREF[1]:.9g}"'
         pairs.append(f'<pair geom1="{g1}" geom2="{g2}" margin="{margin:.9g}" condim="3"{fr}/>')
 
     if mode != "swim":
-        for s in ("f", "r"):
-            pair("floor", f"toe_{s}", _f(getattr(crawl, f"mu_toe_{s}")))
-            pair("floor", f"sole_{s}", _f(getattr(crawl, f"mu_sole_{s}")))
+        for s, g in zip(("f", "r"), FOOT_GEOMS, strict=True):
+            pair("floor", g, _f(getattr(crawl, f"mu_sole_{s}")))
         for g in BODY_GEOMS:
             pair("floor", g, 0.5)
     if mode == "full":

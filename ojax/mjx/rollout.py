@@ -1,10 +1,8 @@
 """MJX rollouts of the robot: crawling on a floor and swimming with blade-element paddles.
 
-Crawling (mode ``"crawl"`` of :func:`ojax.robot_mjcf`): position actuators bend the body
-with the actuation profile of the crawling model (:class:`ojax.crawl.Actuation`,
-``theta0 -> theta1 -> theta0`` per period), after a smooth ramp ``0 -> theta0``. The batch
-axis is the toe and sole friction (``mu_toe``, ``mu_sole``, both feet alike): the pair
-frictions of the MJX model are vmapped.
+Crawling (mode ``"crawl"`` of :func:`ojax.robot_mjcf`): the rollouts and their
+per-half-cycle measurements live in :mod:`ojax.mjx.crawl_rollout` (re-exported here);
+:func:`analytic_stride` is the analytic crawling model on the same profile.
 
 Swimming (mode ``"swim"``): the robot floats without gravity and may only surge along x.
 MJX has only MuJoCo's inertia-box fluid model (``fluidshape="ellipsoid"`` is ignored),
@@ -28,248 +26,43 @@ import jax.numpy as jnp
 import numpy as np
 
 from ojax.arm.kresling import tower_height
-from ojax.crawl.dynamics import DEFAULT_ACTUATION, Actuation, actuation_profile, crawl_cycle
+from ojax.crawl.dynamics import DEFAULT_ACTUATION, Actuation, crawl_cycle
 from ojax.design import ArmDesign, CrawlDesign, Fluid
-from ojax.mjx.mjcf import BODY_RADIUS, N_SEG, robot_mjcf
+from ojax.mjx.crawl_rollout import (
+    MJX_THETA_MAX,
+    CrawlRollout,
+    _model,
+    bend_ctrl,
+    crawl_phase,
+    crawl_rollout,
+    crawl_rollout_c,
+    crawl_theta_schedule,
+    no_slip_offsets,
+    no_slip_stride,
+)
+from ojax.mjx.mjcf import BODY_RADIUS, robot_mjcf
+
+__all__ = [
+    "C_BODY",
+    "MJX_THETA_MAX",
+    "CrawlRollout",
+    "SwimRollout",
+    "analytic_stride",
+    "bend_ctrl",
+    "crawl_phase",
+    "crawl_rollout",
+    "crawl_rollout_c",
+    "crawl_theta_schedule",
+    "gait_reference",
+    "no_slip_offsets",
+    "no_slip_stride",
+    "plate_drag",
+    "resample_cycle",
+    "swim_rollout",
+]
 
 #: Drag coefficient of the body moving along its axis (blunt cylinder), MODEL.md.
 C_BODY = 1.0
-#: Largest body angle (rad) that the MJX crawl rollouts accept (below the model's 1.5).
-MJX_THETA_MAX = 1.2
-#: The foot geoms whose floor pairs carry the toe / sole friction in mode "crawl".
-FOOT_PAIRS = ("toe_f", "sole_f", "toe_r", "sole_r")
-
-
-def bend_ctrl(theta):
-    """Position targets (..., 4) of the body hinges for a body angle ``theta`` (rad).
-
-    Order of the actuators: bend_f, bend_leg_f, bend_r, bend_leg_r; the body hinges take
-    ``2 theta / N_SEG``, the leg hinges ``theta / N_SEG`` (so each end turns by theta).
-    """
-    theta = jnp.asarray(theta)
-    b, e = 2.0 * theta / N_SEG, theta / N_SEG
-    return jnp.stack([b, e, b, e], axis=-1)
-
-
-def crawl_theta_schedule(actuation: Actuation, n_cycles, settle, timestep):
-    """Body angle per step (n_steps,): ramp 0 -> theta0 over ``settle`` s, then cycles.
-
-    The cycles are the actuation's profile (theta0, theta1, period) sampled at the step
-    rate: ``n_half = round(period / (2 timestep))`` replaces ``actuation.n_half``.
-    Returns ``(theta, n_settle, n_cycle)``.
-    """
-    theta0, theta1, period = actuation.theta0, actuation.theta1, actuation.period
-    n_half = max(1, int(round(period / (2.0 * timestep))))
-    n_settle = max(1, int(round(settle / timestep)))
-    ramp = theta0 * 0.5 * (1.0 - np.cos(np.pi * np.arange(1, n_settle + 1) / n_settle))
-    cyc = np.asarray(actuation_profile(float(theta0), float(theta1), n_half), np.float64)
-    th = np.concatenate([ramp, np.tile(cyc, n_cycles), [theta0]])
-    return th, n_settle, 2 * n_half
-
-
-class CrawlRollout(NamedTuple):
-    """Crawl rollouts for a batch of B friction settings (SI units).
-
-    Attributes:
-        mu_toe, mu_sole: (B,) the frictions of the batch.
-        x_cycle: (B, n_cycles + 1) torso x at the start of each cycle and at the end (m).
-        stride: (B,) mean torso advance per cycle over all cycles (m).
-        x: (B, n_steps) torso x per step (m); t: (n_steps,) time (s).
-        z_min: (B,) lowest torso height over the run (m) (the robot did not fall over
-            if it stays near the standing height).
-        ok: (B,) finite state throughout.
-    """
-
-    mu_toe: jax.Array
-    mu_sole: jax.Array
-    x_cycle: jax.Array
-    stride: jax.Array
-    x: jax.Array
-    t: np.ndarray
-    z_min: jax.Array
-    ok: jax.Array
-
-
-@functools.lru_cache(maxsize=8)
-def _model(xml: str):
-    import mujoco
-    from mujoco import mjx
-
-    m = mujoco.MjModel.from_xml_string(xml)
-    return m, mjx.put_model(m)
-
-
-@jax.jit
-def _crawl_scan(mx, pair_friction, ctrl):
-    """vmap over pair_friction (B, npair, 5); scan over ctrl (n_steps, nu)."""
-    from mujoco import mjx
-
-    def one(pf):
-        m = mx.replace(pair_friction=pf)
-        d = mjx.make_data(m)
-
-        def step(d, u):
-            d = mjx.step(m, d.replace(ctrl=u))
-            return d, d.qpos[:3]
-
-        _, qs = jax.lax.scan(step, d, ctrl)
-        return qs
-
-    return jax.vmap(one)(pair_friction)
-
-
-def _crawl_setup(crawl, arm, mu_toe, mu_sole, actuation: Actuation, n_cycles, settle, dt):
-    crawl = CrawlDesign() if crawl is None else crawl
-    arm = ArmDesign() if arm is None else arm
-    mu_toe = np.atleast_1d(np.asarray(mu_toe, np.float64))
-    mu_sole = np.atleast_1d(np.asarray(mu_sole, np.float64))
-    mu_toe, mu_sole = np.broadcast_arrays(mu_toe, mu_sole)
-    if mu_toe.ndim != 1:
-        raise ValueError(f"mu_toe, mu_sole must be scalars or (B,) arrays, got {mu_toe.shape}")
-    for name, v in (("mu_toe", mu_toe), ("mu_sole", mu_sole)):
-        if np.any(~np.isfinite(v)) or np.any(v <= 0) or np.any(v > 2):
-            raise ValueError(f"{name} must lie in (0, 2] (friction coefficient), got {v}")
-    actuation.validate()
-    if not actuation.theta1 < MJX_THETA_MAX:
-        raise ValueError(
-            f"theta1 must be below {MJX_THETA_MAX} rad in MJX, got {actuation.theta1} "
-            f"(need 0 <= theta0 < theta1 < {MJX_THETA_MAX})"
-        )
-    if not settle > 0 or not dt > 0:
-        raise ValueError("settle and timestep must be > 0 (s)")
-    if not isinstance(n_cycles, int | np.integer) or n_cycles < 1:
-        raise ValueError(f"n_cycles must be an integer >= 1, got {n_cycles!r}")
-    th, n_settle, n_cycle = crawl_theta_schedule(actuation, n_cycles, settle, dt)
-    m, mx = _model(robot_mjcf(arm, crawl, mode="crawl", timestep=dt))
-    pf = np.broadcast_to(m.pair_friction, (mu_toe.shape[0],) + m.pair_friction.shape).copy()
-    for p in range(m.npair):
-        names = {m.geom(int(m.pair_geom1[p])).name, m.geom(int(m.pair_geom2[p])).name}
-        for foot in FOOT_PAIRS:
-            if foot in names:
-                pf[:, p, :2] = (mu_toe if foot.startswith("toe") else mu_sole)[:, None]
-    ctrl = np.asarray(bend_ctrl(th[1:]))
-    return m, mx, pf, ctrl, th, n_settle, n_cycle, mu_toe, mu_sole
-
-
-def crawl_rollout(
-    mu_toe,
-    mu_sole,
-    crawl: CrawlDesign | None = None,
-    arm: ArmDesign | None = None,
-    *,
-    actuation: Actuation = DEFAULT_ACTUATION,
-    n_cycles: int = 3,
-    settle: float = 0.3,
-    timestep: float = 0.002,
-) -> CrawlRollout:
-    """Crawl rollouts in MJX, vmapped over the toe and sole friction.
-
-    Arguments:
-        mu_toe, mu_sole: scalars or (B,) friction coefficients in (0, 2], both feet.
-        crawl: :class:`~ojax.CrawlDesign` (geometry and mass; its frictions are replaced).
-        arm: :class:`~ojax.ArmDesign` (rigid arms at q = 0).
-        actuation: :class:`ojax.crawl.Actuation`: body angles ``0 <= theta0 < theta1 <
-            1.2`` rad and the duration of one bend-unbend cycle (s); its ``n_half`` is
-            not used (the profile is sampled at the step rate, see
-            :func:`crawl_theta_schedule`).
-        n_cycles: number of cycles (>= 1).
-        settle: duration of the ramp 0 -> theta0 before the first cycle (s).
-        timestep: MuJoCo step (s).
-
-    Returns:
-        :class:`CrawlRollout`.
-
-    Example:
-        >>> import ojax.mjx as om
-        >>> from ojax.crawl import Actuation
-        >>> a = Actuation(period=0.5)
-        >>> r = om.crawl_rollout([0.2], [0.5], n_cycles=1, actuation=a)  # doctest: +SKIP
-        >>> float(r.stride[0]) > 0  # doctest: +SKIP
-        True
-    """
-    m, mx, pf, ctrl, th, n_settle, n_cycle, mu_toe, mu_sole = _crawl_setup(
-        crawl, arm, mu_toe, mu_sole, actuation, n_cycles, settle, timestep
-    )
-    dtype = jnp.asarray(mx.qpos0).dtype
-    qs = _crawl_scan(mx, jnp.asarray(pf, dtype), jnp.asarray(ctrl, dtype))  # (B, n, 3)
-    x = qs[..., 0]
-    x_full = jnp.concatenate([jnp.full(x.shape[:1] + (1,), m.qpos0[0], x.dtype), x], axis=1)
-    idx = n_settle + n_cycle * np.arange(n_cycles + 1)
-    x_cycle = x_full[:, idx]
-    stride = (x_cycle[:, -1] - x_cycle[:, 0]) / n_cycles
-    ok = jnp.all(jnp.isfinite(qs), axis=(1, 2))
-    return CrawlRollout(
-        mu_toe=jnp.asarray(mu_toe),
-        mu_sole=jnp.asarray(mu_sole),
-        x_cycle=x_cycle,
-        stride=stride,
-        x=x,
-        t=timestep * np.arange(1, x.shape[1] + 1),
-        z_min=jnp.min(qs[..., 2], axis=1),
-        ok=ok,
-    )
-
-
-def crawl_rollout_c(
-    mu_toe: float,
-    mu_sole: float,
-    crawl=None,
-    arm=None,
-    *,
-    n_steps=None,
-    actuation: Actuation = DEFAULT_ACTUATION,
-    n_cycles: int = 3,
-    settle: float = 0.3,
-    timestep: float = 0.002,
-):
-    """The same crawl rollout as :func:`crawl_rollout` with C MuJoCo (``mujoco.mj_step``).
-
-    One friction setting (scalars). Returns (n_steps, 3) torso positions (m), float64;
-    ``n_steps`` truncates the schedule (default: all of it).
-    """
-    import mujoco
-
-    m, _, pf, ctrl, *_ = _crawl_setup(
-        crawl, arm, mu_toe, mu_sole, actuation, n_cycles, settle, timestep
-    )
-    m.pair_friction[:] = pf[0]
-    d = mujoco.MjData(m)
-    n = ctrl.shape[0] if n_steps is None else min(int(n_steps), ctrl.shape[0])
-    out = np.empty((n, 3))
-    for k in range(n):  # bounded by the schedule length
-        d.ctrl[:] = ctrl[k]
-        mujoco.mj_step(m, d)
-        out[k] = d.qpos[:3]
-    return out
-
-
-def no_slip_stride(
-    crawl: CrawlDesign | None = None, arm=None, *, actuation: Actuation = DEFAULT_ACTUATION
-):
-    """Upper bound of the MJX crawl stride: the change of the ankle-to-ankle distance (m).
-
-    With ideal anchoring (front foot fixed while the body bends theta0 -> theta1, rear
-    foot fixed while it unbends), the torso advances by ``D(theta0) - D(theta1)`` per
-    cycle, ``D`` the horizontal distance of the two ankles (C MuJoCo kinematics of the
-    MJCF; the passive ankles keep the feet flat, so the feet do not roll). Only the
-    actuation's ``theta0`` and ``theta1`` matter.
-    """
-    import mujoco
-
-    actuation.validate()
-    theta0, theta1 = actuation.theta0, actuation.theta1
-    crawl = CrawlDesign() if crawl is None else crawl
-    m = mujoco.MjModel.from_xml_string(robot_mjcf(arm, crawl, mode="crawl"))
-    d = mujoco.MjData(m)
-    names = ("bend_f", "bend_leg_f", "bend_r", "bend_leg_r")
-    adr = [m.jnt_qposadr[m.joint(j).id] for j in names]
-    D = []
-    for th in (theta0, theta1):
-        d.qpos[:] = m.qpos0
-        d.qpos[adr] = np.asarray(bend_ctrl(th), np.float64)
-        mujoco.mj_kinematics(m, d)
-        D.append(d.xpos[m.body("foot_f").id][0] - d.xpos[m.body("foot_r").id][0])
-    return float(D[0] - D[1])
 
 
 def analytic_stride(
@@ -288,18 +81,23 @@ def analytic_stride(
     a = actuation._replace(n_half=n_half).validate()
     mu_toe, mu_sole = np.broadcast_arrays(np.atleast_1d(mu_toe), np.atleast_1d(mu_sole))
     th = a.profile()
-    out = dict(printed=[], mirrored=[], feasible=[])
-    for mt, ms in zip(mu_toe, mu_sole, strict=True):  # B is small
-        d = crawl.replace(
-            mu_toe_f=np.float32(mt), mu_toe_r=np.float32(mt),
-            mu_sole_f=np.float32(ms), mu_sole_r=np.float32(ms),
-        )  # fmt: skip
-        c = crawl_cycle(th, a.dt, d)
-        cm = crawl_cycle(th, a.dt, d, mirror_rear=True)
-        out["printed"].append(float(c.stride))
-        out["mirrored"].append(float(cm.stride))
-        out["feasible"].append(bool(c.feasible))
-    return {k: np.asarray(v) for k, v in out.items()}
+    dtype = jnp.result_type(crawl.mu_toe_f)
+
+    def one(mt, ms):  # both feet alike
+        d = crawl.replace(mu_toe_f=mt, mu_toe_r=mt, mu_sole_f=ms, mu_sole_r=ms)
+        c = crawl_cycle(th, a.dt, d, rear="printed")
+        cm = crawl_cycle(th, a.dt, d, rear="mirror")
+        return c.stride, cm.stride, c.feasible
+
+    # one compiled cycle for the whole batch (vmap), not one trace per setting
+    printed, mirrored, feasible = jax.jit(jax.vmap(one))(
+        jnp.asarray(mu_toe, dtype), jnp.asarray(mu_sole, dtype)
+    )
+    return dict(
+        printed=np.asarray(printed, np.float64),
+        mirrored=np.asarray(mirrored, np.float64),
+        feasible=np.asarray(feasible, bool),
+    )
 
 
 # ------------------------------------------------------------------------ swimming

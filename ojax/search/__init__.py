@@ -6,9 +6,11 @@ the edge costs and batched under ``vmap``. :func:`grid_offsets` gives the usual 
 moves.
 
 Method. The graph is implicit: a node is an integer point of ``grid_shape`` and move ``k``
-goes from ``u`` to ``u + offsets[k]`` at cost ``edge_cost[k][u]`` (``inf`` = no edge). The
-search is label correcting (Bellman-Ford family) written for dense arrays: labels padded
-with ``inf``, and one Jacobi step ``d[v] = min(d[v], min_k d[v - o_k] + cin_k[v])`` with
+goes from ``u`` to ``u + offsets[k]`` at cost ``edge_cost[k][u]`` (``inf`` = no edge;
+costs must be >= 0: concrete ones are checked, and under ``jit``/``vmap`` a NaN or
+negative cost is no edge, in every engine and read-back alike). The search is label
+correcting (Bellman-Ford family) written for dense arrays: labels padded with ``inf``,
+and one Jacobi step ``d[v] = min(d[v], min_k d[v - o_k] + cin_k[v])`` with
 the incoming costs ``cin[k][v] = cost_k[v - o_k]`` (one static window per move,
 gather-by-shift, no scatter). Steps run in a ``lax.while_loop`` until no label that can
 still matter changed, so the step count is the hop depth of the shortest-path tree

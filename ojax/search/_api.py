@@ -16,7 +16,15 @@ from jax import lax
 from ojax.search._backtrack import walk_doubling, walk_kernel, walk_labels, walk_loop
 from ojax.search._engines import fixed_point
 from ojax.search._grid import no_nan, shift
-from ojax.search._inputs import NEGATIVE_COST, check_flags, concrete, out_of_grid, outside_host
+from ojax.search._inputs import (
+    NEGATIVE_COST,
+    check_flags,
+    concrete,
+    count,
+    grid_point_meta,
+    out_of_grid,
+    outside_host,
+)
 from ojax.search._tiled import TiledOptions, supports_tiled
 
 __all__ = ["ShortestPath", "grid_offsets", "shortest_path"]
@@ -120,9 +128,10 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, walk, eng
     goal = jnp.clip(goal, 0, dims - 1)
     goal_flat = jnp.ravel_multi_index(tuple(goal), shape, mode="clip")
     start_flat = jnp.ravel_multi_index(tuple(start), shape, mode="clip")
-    # NaN costs (only possible under jit) are no edge; negative ones are rejected eagerly.
+    # NaN and negative costs (only possible under a trace; rejected eagerly) are no edge.
     # The tiled engine replaces them where it reads the costs (no cleaned copy of the
-    # costs in memory); the other engines get a cleaned copy.
+    # costs in memory); the other engines get a cleaned copy, and every read-back treats
+    # them the same way, so the returned cost is the cost of the returned path.
     tiled = engine[0] == "tiled"
     h = jnp.where(jnp.isnan(h), jnp.inf, h.astype(dtype))
     d0 = jnp.full(N, jnp.inf, dtype).at[start_flat].set(jnp.where(inside, 0.0, jnp.inf))
@@ -160,7 +169,7 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, walk, eng
         # hoists this loop-invariant work out of the loop and runs it even for 0 iterations.
         d, _, _, _, _, r = state
         # the cleaned costs depend on r, so that XLA keeps them in this (rare) loop body
-        clean = jnp.where(jnp.isnan(edge_cost) | (r < 0), jnp.inf, edge_cost)
+        clean = jnp.where((edge_cost >= 0) & (r >= 0), edge_cost, jnp.inf)
         # tight edge u -> v = u + o: d[v] >= fl(d[u] + cost), evaluated at the destination v
         tight = [d >= shift(d + clean[k], o, jnp.inf) for k, o in enumerate(offsets)]
         # unit cost on tight edges u -> u + o (written at the source u)
@@ -244,22 +253,27 @@ def shortest_path(
     Arguments:
         edge_cost: (K, *grid_shape) float; ``edge_cost[k][u]`` is the cost of the move
             ``u -> u + offsets[k]``; ``inf`` = no edge; moves leaving the grid are
-            ignored. Must be >= 0 (checked when concrete; under a transformation NaN
-            is not rejected and counts as no edge). Integer costs are converted to the
-            default float dtype.
+            ignored; the grid must not be empty. Valid range [0, inf]: checked when
+            concrete (a ValueError naming ``edge_cost``); under a transformation (``jit``,
+            ``vmap``, ``grad``) a NaN or negative cost is not rejected and counts as no
+            edge, the same as ``inf``. Integer costs are converted to the default float
+            dtype; bool and complex costs are rejected.
         offsets: (K, ndim) int, concrete (static): the moves. Any reach; zero moves are
             ignored.
-        start: (ndim,) int grid point (a traced one outside the grid, e.g. under
-            ``vmap``, gives ``found=False``).
+        start: (ndim,) int grid point (an integer dtype also when traced: a float or
+            bool start is rejected, never rounded; a traced one outside the grid, e.g.
+            under ``vmap``, gives ``found=False``).
         goal: (ndim,) int grid point (likewise).
         heuristic: None (zero), a grid_shape array, or a callable
             ``heuristic(coords, goal) -> grid_shape array`` with ``coords`` the
             (*grid_shape, ndim) int32 grid points. Must be admissible (a lower bound of
             the remaining cost to ``goal``) for the result to be optimal; an admissible
             heuristic only prunes work (A*-style).
-        max_len: rows of ``path`` (static). Default ``prod(grid_shape)``, the most
-            nodes a shortest path (a simple path) can have, so never truncated; pass a
-            smaller bound to save memory in large batches (``truncated`` flags overflow).
+        max_len: rows of ``path`` (static): an integer >= 1 (Python or NumPy int; bools
+            and floats, even integral ones, are rejected). Default ``prod(grid_shape)``,
+            the most nodes a shortest path (a simple path) can have, so never truncated;
+            pass a smaller bound to save memory in large batches (``truncated`` flags
+            overflow).
         engine: the relaxation (static): ``"blocks"`` (block-sparse steps), ``"tiled"``
             (one Pallas/Triton GPU kernel per round; 3-D grids with moves of at most one
             cell per axis only; on the CPU it runs in Pallas's interpreter, for tests),
@@ -274,13 +288,18 @@ def shortest_path(
         not found), ``found`` () bool (the goal is reachable), ``truncated`` () bool
         (the optimal path has more than ``max_len`` nodes: ``path`` then holds its last
         ``max_len``) and ``rounds`` () int32 (relaxation steps or rounds run, a
-        diagnostic). Under ``vmap`` every field gets a leading batch axis.
+        diagnostic). Under ``vmap`` every field gets a leading batch axis. When found
+        and not truncated, ``cost`` is the sum of ``edge_cost`` over the edges of the
+        returned path (every engine), the costs read as above (NaN or negative: no
+        edge, never on the path).
 
     Raises:
-        ValueError: for inputs of the wrong shape or dtype, negative or NaN costs, a NaN
-            heuristic or a start or goal outside the grid (checked where the values are
-            concrete: also under an outer ``jit`` for concrete start and goal), an
-            unknown ``engine``, or ``engine="tiled"`` on a grid it does not handle.
+        ValueError: naming the argument, for inputs of the wrong shape or dtype (also
+            when traced: shapes and dtypes are static), a ``max_len`` that is not an
+            integer >= 1, negative or NaN costs, a NaN heuristic or a start or goal
+            outside the grid (checked where the values are concrete: also under an
+            outer ``jit`` for concrete start and goal), an unknown ``engine``, or
+            ``engine="tiled"`` on a grid it does not handle.
 
     Differentiation: ``jax.grad`` of ``cost`` with respect to ``edge_cost`` is 1 on each
     edge of the returned path and 0 elsewhere (a custom VJP: the optimum is piecewise
@@ -358,13 +377,23 @@ def _search(
     if offs_np is None:
         raise ValueError("offsets must be concrete (static), not traced")
     offs_np = np.asarray(offs_np)
-    if engine not in ENGINES:
+    if not isinstance(engine, str) or engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(map(repr, ENGINES))}; got {engine!r}")
-    edge_cost = jnp.asarray(edge_cost)
-    if not jnp.issubdtype(edge_cost.dtype, jnp.floating):
+    try:
+        edge_cost = jnp.asarray(edge_cost)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"edge_cost must be a float array (K, *grid_shape): {e}") from None
+    if jnp.issubdtype(edge_cost.dtype, jnp.integer):
         edge_cost = edge_cost.astype(jnp.result_type(float))
-    if edge_cost.ndim < 2:
-        raise ValueError(f"edge_cost must have shape (K, *grid_shape), got {edge_cost.shape}")
+    elif not jnp.issubdtype(edge_cost.dtype, jnp.floating):
+        raise ValueError(
+            f"edge_cost must be a real (float or int) array, got dtype {edge_cost.dtype}"
+        )
+    if edge_cost.ndim < 2 or 0 in edge_cost.shape[1:]:
+        raise ValueError(
+            "edge_cost must have shape (K, *grid_shape) with a non-empty grid, got "
+            f"{edge_cost.shape}"
+        )
     shape = edge_cost.shape[1:]
     ndim = len(shape)
     if offs_np.shape != (edge_cost.shape[0], ndim) or not np.issubdtype(offs_np.dtype, np.integer):
@@ -379,18 +408,16 @@ def _search(
     if not isinstance(edge_cost, jax.core.Tracer):
         checks.append(("cost", edge_cost, lambda: NEGATIVE_COST))
     for name, p in (("start", start), ("goal", goal)):
-        if isinstance(p, jax.core.Tracer):
+        if isinstance(p, jax.Array):  # traced or on the device: shape and dtype now
+            grid_point_meta(name, p.shape, p.dtype, ndim)
+            if not isinstance(p, jax.core.Tracer):  # the range with the search
+                checks.append((("outside", tuple(shape)), p, out_of_grid(name, p, shape)))
             continue
-        if isinstance(p, jax.Array):  # metadata now, the range with the search
-            if p.shape != (ndim,) or not jnp.issubdtype(p.dtype, jnp.integer):
-                raise ValueError(
-                    f"{name} must be an int array of shape ({ndim},), got {p.dtype} {p.shape}"
-                )
-            checks.append((("outside", tuple(shape)), p, out_of_grid(name, p, shape)))
-            continue
-        p_np = np.asarray(p)
-        if p_np.shape != (ndim,) or not np.issubdtype(p_np.dtype, np.integer):
-            raise ValueError(f"{name} must be an int array of shape ({ndim},), got {p_np!r}")
+        try:
+            p_np = np.asarray(p)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{name} must be an int array of shape ({ndim},): {e}") from None
+        grid_point_meta(name, p_np.shape, p_np.dtype, ndim)
         if outside_host(p_np, shape):
             raise ValueError(out_of_grid(name, p_np, shape)())
     unit3, keep, offs_t = _moves(offs_np.tobytes(), offs_np.dtype.str, offs_np.shape)
@@ -402,9 +429,7 @@ def _search(
         )
     eng = _engine_config(engine, backend, unit3, shape, block, chunk, tiled)
     N = math.prod(shape)
-    max_len = N if max_len is None else int(max_len)
-    if max_len < 1:
-        raise ValueError(f"max_len must be >= 1, got {max_len}")
+    max_len = N if max_len is None else count("max_len", max_len, 1)
     # the labels walk indexes the costs with int32 flat indices
     small = edge_cost.shape[0] * N < 2**31
     walk = _walk_for(backend, small) if walk is None else walk
@@ -426,6 +451,8 @@ def _search(
         h = _eval_heuristic(heuristic, tuple(shape), jnp.asarray(goal))
     else:
         h = jnp.asarray(heuristic)
+    if not (jnp.issubdtype(h.dtype, jnp.floating) or jnp.issubdtype(h.dtype, jnp.integer)):
+        raise ValueError(f"heuristic must be a real (float or int) array, got dtype {h.dtype}")
     if h.ndim and h.shape != shape:
         raise ValueError(f"heuristic must have the grid shape {shape}, got {h.shape}")
     if heuristic is not None and not isinstance(h, jax.core.Tracer):

@@ -173,14 +173,16 @@ def walk_labels(d, cost, offsets, start, goal, found, max_len, interpret=None):
     searches on 100^3 grids that pass reads every member's costs once more).
 
     At node v the predecessor is the first move k minimizing ``d[v - o_k] +
-    cost_k[v - o_k]`` over the moves whose source lies inside the grid, NaN costs being no
-    edge (none if all are inf): the same floating-point sums and tie rule as the
-    predecessors of the whole grid (``ojax.search._grid.first_argmin``), so the same path.
+    cost_k[v - o_k]`` over the moves whose source lies inside the grid, NaN and negative
+    costs being no edge (none if all are inf): the same floating-point sums and tie rule as
+    the predecessors of the whole grid (``ojax.search._grid.first_argmin``), so the same
+    path.
     The K moves are the lanes of one vector (a power of two >= K): one gather of the
     labels and one of the costs per hop.
 
     Arguments:
-        d: (*shape) final labels; cost: (K, *shape) outgoing costs (inf or NaN: no edge);
+        d: (*shape) final labels; cost: (K, *shape) outgoing costs (inf, NaN or negative:
+        no edge);
         offsets: static (K, ndim) moves; start, goal: (ndim,) int32; found: () bool;
         max_len: static rows of the buffer.
 
@@ -207,7 +209,7 @@ def walk_labels(d, cost, offsets, start, goal, found, max_len, interpret=None):
             inside = inside & (u >= 0) & (u < shape[a])
         src = jnp.where(inside, node - o_flat, node)
         c = c_ref[base + src]
-        cand = jnp.where(inside & (c == c), d_ref[src] + c, jnp.asarray(inf, c.dtype))
+        cand = jnp.where(inside & (c >= 0), d_ref[src] + c, jnp.asarray(inf, c.dtype))
         best = jnp.min(cand)
         k = jnp.min(jnp.where(cand == best, lane, lanes))
         k = jnp.where(best < inf, k, -1)

@@ -1,5 +1,6 @@
 """Array helpers on grids shared by the engines: shifted copies, static windows of padded
-arrays, the first argmin over candidate arrays and NaN costs as missing edges."""
+arrays, the first argmin over candidate arrays and invalid (NaN or negative) costs as
+missing edges."""
 
 from __future__ import annotations
 
@@ -41,5 +42,5 @@ def first_argmin(cands, shape, dtype, K: int) -> jax.Array:
 
 
 def no_nan(x: jax.Array) -> jax.Array:
-    """NaN (no edge) as +inf."""
-    return jnp.where(jnp.isnan(x), jnp.asarray(jnp.inf, x.dtype), x)
+    """Costs outside the valid range [0, inf] (NaN or negative: no edge) as +inf."""
+    return jnp.where(x >= 0, x, jnp.asarray(jnp.inf, x.dtype))

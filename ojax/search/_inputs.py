@@ -1,16 +1,55 @@
-"""Input checks of :func:`ojax.shortest_path` that need values: small jitted reductions on
-the device, in one executable dispatched before the search, whose flags are copied to
-the host while the search runs."""
+"""Input checks of :func:`ojax.shortest_path`: Python-level checks of static arguments
+and of shapes and dtypes (:func:`count`, :func:`grid_point_meta`), and the checks that
+need values: small jitted reductions on the device, in one executable dispatched before
+the search, whose flags are copied to the host while the search runs."""
 
 from __future__ import annotations
 
 import functools
+import operator
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["NEGATIVE_COST", "check_flags", "concrete", "out_of_grid", "outside_host"]
+__all__ = [
+    "NEGATIVE_COST",
+    "check_flags",
+    "concrete",
+    "count",
+    "grid_point_meta",
+    "out_of_grid",
+    "outside_host",
+]
+
+
+def count(name: str, value, minimum: int) -> int:
+    """``value`` as a Python int, for a static integer argument ``name``.
+
+    Accepts Python ints, NumPy integers and concrete 0-d integer arrays; rejects bools,
+    floats (also integral ones such as 3.0), traced values and anything else, and values
+    below ``minimum``, with a ValueError naming ``name`` and its valid range.
+    """
+    valid = f"{name} must be an integer >= {minimum} (valid range [{minimum}, inf))"
+    if isinstance(value, bool | np.bool_) or getattr(value, "dtype", None) == np.bool_:
+        raise ValueError(f"{valid}, got the bool {value!r}")
+    try:
+        v = operator.index(value)
+    except TypeError:  # floats, tracers, arrays of more than one element, ...
+        raise ValueError(f"{valid}, got {value!r} of type {type(value).__name__}") from None
+    if v < minimum:
+        raise ValueError(f"{valid}, got {v}")
+    return v
+
+
+def grid_point_meta(name: str, shape, dtype, ndim: int) -> None:
+    """Static check of a grid point ``name`` (start or goal) from its shape and dtype only
+    (so it applies to traced points too): an (ndim,) integer array."""
+    if tuple(shape) != (ndim,) or not np.issubdtype(dtype, np.integer):
+        raise ValueError(
+            f"{name} must be an int array of shape ({ndim},) (grid indices), "
+            f"got {np.dtype(dtype)} {tuple(shape)}"
+        )
 
 
 @jax.jit

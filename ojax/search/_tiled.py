@@ -4,8 +4,8 @@ engine of :func:`ojax.shortest_path` on 3-D grids with unit moves.
 The grid is cut into tiles of ``tile`` cells (powers of two). A *round* is one kernel
 launch over all tiles; a tile that is not active returns at once, an active one loads its
 incoming costs once (``cin_k[v] = cost_k[v - o_k]``, gathered from the unpadded outgoing
-costs at clamped indices, ``inf`` where ``v - o_k`` leaves the grid or the cost is NaN)
-and runs ``local`` Gauss-Seidel sweeps over its cells,
+costs at clamped indices, ``inf`` where ``v - o_k`` leaves the grid or the cost is NaN or
+negative) and runs ``local`` Gauss-Seidel sweeps over its cells,
 
     d[v] <- min(d[v], min_k d[v - o_k] + cin_k[v]),
 
@@ -183,7 +183,7 @@ def _round_kernel(offsets, ts, shape, nt, local, has_h, barrier, B, h_per_member
                 ok = ok & (src[2] >= 0) & (src[2] < Z)
                 at = [jnp.clip(u, 0, n - 1) for u, n in zip(src, shape, strict=True)]
                 val = cost_ref[bb, k, at[0], at[1], at[2]]
-                ok = ok & (val == val)  # NaN: no edge
+                ok = ok & (val >= 0)  # NaN or negative: no edge
                 return jnp.where(ok, val, jnp.asarray(jnp.inf, val.dtype))
 
             def load_cin(b):
@@ -300,8 +300,8 @@ def relax_tiled(
     costs of their own (see the module docstring).
 
     Arguments:
-        cost: (K, X, Y, Z) outgoing costs (inf or NaN = no edge; moves leaving the grid
-            are ignored), or (B, K, X, Y, Z) one array per member.
+        cost: (K, X, Y, Z) outgoing costs (inf, NaN or negative = no edge; moves leaving
+            the grid are ignored), or (B, K, X, Y, Z) one array per member.
         h: () or (X, Y, Z) admissible heuristic, or (B, X, Y, Z) one per member (only
             used to prune activity).
         start, goal: (3,) int32 grid points (inside the grid), or (B, 3) for B members.
@@ -342,7 +342,8 @@ def relax_tiled(
     cap = jnp.int32(math.prod(shape) + 1)
     has_h = h.ndim > 0
     cost_b = cost if own_costs else cost[None]  # (B or 1, K, X, Y, Z), read by the kernel
-    # the predecessors read the costs through a fused pad, NaN replaced (no stored copy)
+    # the predecessors read the costs through a fused pad, NaN and negative costs replaced
+    # (no stored copy)
     cost_p = _pad(no_nan(cost_b), shape, ts, nt, jnp.inf)
     h_p = _pad(h.astype(dtype).reshape((-1,) + tuple(shape)), shape, ts, nt, 0) if has_h else None
 

@@ -16,8 +16,10 @@ from ojax.sweep.runner import (
 )
 from ojax.sweep.store import (
     ChunkStore,
+    ChunkWarning,
     atomic_write,
     config_hash,
+    remove_stale_temps,
     save_json_atomic,
     save_npz_atomic,
     save_text_atomic,
@@ -25,6 +27,7 @@ from ojax.sweep.store import (
 
 __all__ = [
     "ChunkStore",
+    "ChunkWarning",
     "atomic_write",
     "Param",
     "SweepResult",
@@ -32,6 +35,7 @@ __all__ = [
     "load_config",
     "make_mesh",
     "pareto_mask",
+    "remove_stale_temps",
     "run_sweep",
     "save_json_atomic",
     "save_npz_atomic",

@@ -7,6 +7,13 @@ design axis (``NamedSharding(mesh, P(axis))``). One compilation serves every chu
 last chunk is padded); chunk i+1 is dispatched before chunk i is copied back, so the host
 copy overlaps the device work. A tqdm bar counts designs.
 
+With a chunk store (:class:`ojax.sweep.ChunkStore`) the sweep resumes: a stored chunk is
+used only if it belongs to this configuration, chunk index and input designs, and holds
+exactly the keys, dtypes and shapes that ``fn`` returns (``jax.eval_shape``), finite where
+the sweep declares its outputs finite; any other chunk is recomputed with a
+:class:`ojax.sweep.store.ChunkWarning` naming the file. A resumed sweep prints
+``resumed: N of M chunks from <folder>`` to stderr.
+
 Multi-host is a configuration change: call ``jax.distributed.initialize()`` in every
 process (before anything else touches JAX), build the batch identically in every process
 (same seed), and call :func:`run_sweep` unchanged: ``make_mesh()`` uses ``jax.devices()``
@@ -20,6 +27,7 @@ host), :func:`save_npz_atomic` (re-exported from :mod:`ojax.sweep.store`), and :
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable
 from typing import Any, NamedTuple
@@ -28,6 +36,8 @@ import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from tqdm import tqdm
+
+from ojax.sweep.store import digest_arrays
 
 # re-exported (one object): the store is the one atomic writer
 from ojax.sweep.store import save_npz_atomic as save_npz_atomic
@@ -46,6 +56,7 @@ class SweepResult(NamedTuple):
         chunk: designs per chunk (a multiple of n_devices).
         compile_s: lowering + compilation time (s).
         run_s: time of all chunks, including host transfers (s), compile excluded.
+        resumed: chunks taken from the store instead of computed.
     """
 
     outputs: Any
@@ -54,6 +65,7 @@ class SweepResult(NamedTuple):
     chunk: int
     compile_s: float
     run_s: float
+    resumed: int = 0
 
 
 def make_mesh(devices=None, axis_name: str = AXIS) -> Mesh:
@@ -93,6 +105,8 @@ def run_sweep(
     desc: str = "sweep",
     store=None,
     batch_size: int | None = None,
+    overwrite: bool = False,
+    finite: bool = False,
 ) -> SweepResult:
     """Evaluate the per-design function ``fn`` over a batch of designs, chunked and sharded.
 
@@ -107,18 +121,29 @@ def run_sweep(
         progress: show a tqdm progress bar.
         desc: progress bar label.
         store: optional ``store(n_chunks) -> ChunkStore`` factory (see
-            :mod:`ojax.chunkstore`); finished chunks are then saved as they complete and
-            skipped when the same sweep runs again, so an interrupted sweep resumes from
-            its last finished chunk with identical results (the chunk count, and so the
-            store's identity, depends on ``chunk`` and the device count).
+            :class:`ojax.sweep.ChunkStore`); finished chunks are then saved as they
+            complete and skipped when the same sweep runs again, so an interrupted sweep
+            resumes from its last finished chunk with identical results (the chunk count,
+            and so the store's identity, depends on ``chunk`` and the device count).
+            Stored chunks that fail a check are recomputed (see the module docstring).
         batch_size: designs evaluated together on each device. ``None`` vmaps the whole
             chunk (best for closed-form models and on accelerators); ``k`` runs
             ``lax.map(fn, batch_size=k)``, i.e. vmapped groups of k one after another —
             ``1`` on CPU for models with data-dependent loops (the A* gait), whose vmapped
             while loops run every design for as many rounds as the slowest one.
+        overwrite: start afresh: the store is opened as ``store(n_chunks,
+            overwrite=True)``, which deletes its chunks (the factory must accept the
+            keyword; it is not passed when False).
+        finite: ``fn``'s float outputs are finite for every design by contract (masked
+            rows are 0, never NaN): a stored chunk holding a NaN or an infinity is then
+            corrupt and recomputed, and a computed one raises ValueError.
 
     Returns:
         :class:`SweepResult` with ``outputs`` as NumPy arrays of leading size N.
+
+    Raises:
+        ValueError: bad arguments, a store of another configuration, or (``finite``) a
+            non-finite output of ``fn``.
 
     Example:
         >>> import numpy as np
@@ -159,42 +184,75 @@ def run_sweep(
         return jax.tree_util.tree_map(take, host)
 
     starts = list(range(0, n, chunk))
+    sizes = [min(chunk, n - s) for s in starts]
     # open the store before compiling: a wrong folder fails fast
-    chunks = store(len(starts)) if store is not None else None
+    chunks = None
+    if store is not None:
+        chunks = store(len(starts), overwrite=True) if overwrite else store(len(starts))
     t0 = time.perf_counter()
     first = piece(0)
-    compiled = batched.lower(first).compile()
-    compile_s = time.perf_counter() - t0
+    named, out_tree = jax.tree_util.tree_flatten_with_path(jax.eval_shape(batched, first))
+    names = [jax.tree_util.keystr(path) or "output" for path, _ in named]
+    t_spec = time.perf_counter() - t0
 
     results = {}  # chunk index -> NumPy outputs of that chunk
-    out_tree = jax.tree_util.tree_structure(jax.eval_shape(batched, first))
+    todo = list(range(len(starts)))
+    digests = []
+    if chunks is not None:  # the stored chunks that pass every check are used as they are
+        leaves_in = jax.tree_util.tree_leaves(host)
+        digests = [
+            digest_arrays({str(k): x[s : s + m] for k, x in enumerate(leaves_in)})
+            for s, m in zip(starts, sizes, strict=True)
+        ]
+        todo = []
+        for j, m in enumerate(sizes):
+            expect = {
+                str(k): jax.ShapeDtypeStruct((m, *leaf.shape[1:]), leaf.dtype)
+                for k, (_, leaf) in enumerate(named)
+            }
+            done = chunks.load(j, expect, inputs=digests[j], finite=finite)
+            if done is None:
+                todo.append(j)
+            else:
+                results[j] = jax.tree_util.tree_unflatten(
+                    out_tree, [done[str(k)] for k in range(len(named))]
+                )
+        if results:
+            where = getattr(chunks, "root", chunks)
+            print(f"resumed: {len(results)} of {len(starts)} chunks from {where}", file=sys.stderr)
+    t0 = time.perf_counter()
+    compiled = batched.lower(first).compile() if todo else None
+    compile_s = t_spec + time.perf_counter() - t0
+
     bar = None
     if progress:
         bar = tqdm(total=n, desc=desc, unit="design", unit_scale=True)
+        bar.update(sum(sizes[j] for j in results))
     t1 = time.perf_counter()
 
     def collect(pending):
-        out, size, j = pending
-        results[j] = jax.tree_util.tree_map(lambda x: x[:size], _fetch(out))
+        out, j = pending
+        leaves = [np.asarray(x)[: sizes[j]] for x in jax.tree_util.tree_leaves(_fetch(out))]
+        if finite:
+            for name, x in zip(names, leaves, strict=True):
+                if np.issubdtype(x.dtype, np.inexact) and not np.all(np.isfinite(x)):
+                    raise ValueError(
+                        f"{desc}: output {name} of chunk {j} (designs {starts[j]} to "
+                        f"{starts[j] + sizes[j] - 1}) is not finite, but the sweep's "
+                        "outputs are finite by contract"
+                    )
+        results[j] = jax.tree_util.tree_unflatten(out_tree, leaves)
         if chunks is not None:  # a resume point: the chunk is on disk before we go on
-            leaves = jax.tree_util.tree_leaves(results[j])
-            chunks.save(j, {str(k): v for k, v in enumerate(leaves)})
+            chunks.save(j, {str(k): v for k, v in enumerate(leaves)}, inputs=digests[j])
         if bar is not None:
-            bar.update(size)
+            bar.update(sizes[j])
 
     pending = None
-    for j, s in enumerate(starts):
-        if chunks is not None and (done := chunks.load(j)) is not None:
-            results[j] = jax.tree_util.tree_unflatten(
-                out_tree, [done[str(k)] for k in range(out_tree.num_leaves)]
-            )
-            if bar is not None:
-                bar.update(min(chunk, n - s))
-            continue
-        out = compiled(first if j == 0 else piece(s))  # async dispatch
+    for j in todo:
+        out = compiled(first if j == 0 else piece(starts[j]))  # async dispatch
         if pending is not None:
             collect(pending)  # copy the previous chunk back while this one runs
-        pending = (out, min(chunk, n - s), j)
+        pending = (out, j)
     if pending is not None:
         collect(pending)
     if bar is not None:
@@ -202,7 +260,8 @@ def run_sweep(
     results = [results[j] for j in range(len(starts))]
     outputs = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *results)
     run_s = time.perf_counter() - t1
-    return SweepResult(outputs, n, n_dev, chunk, compile_s, run_s)
+    resumed = len(starts) - len(todo)
+    return SweepResult(outputs, n, n_dev, chunk, compile_s, run_s, resumed)
 
 
 def uniform_batch(lo, hi, n: int, seed: int = 0):

@@ -4,10 +4,11 @@ Designs are sampled in a box of (a, b, L_s, L_p, plate_area, joint span) for one
 polygon side count ``n``; theta_int follows each design's panel geometry
 (:func:`ojax.derive_theta_int`, vectorized here). For each design the sweep computes the
 workspace and the A* breaststroke (:func:`ojax.plan_gait`), batched over designs with
-``vmap`` inside the chunked, sharded driver :func:`ojax.sweep.sweep`, and stores finished
-chunks in a :class:`ojax.chunkstore.ChunkStore`, so an interrupted sweep resumes where it
-stopped. Infeasible designs (Eq. 18 not real over the joint range, or no gait found) are
-masked and counted; their objective values are 0, never NaN.
+``vmap`` inside the chunked, sharded driver :func:`ojax.sweep.run_sweep`, and stores
+finished chunks in a :class:`ojax.sweep.ChunkStore`, so an interrupted sweep resumes where
+it stopped (a stored chunk is used only if it passes the store's checks). Infeasible
+designs (Eq. 18 not real over the joint range, or no gait found) are masked and counted;
+their objective values are 0, never NaN, so the sweep declares its outputs finite.
 """
 
 from __future__ import annotations
@@ -154,15 +155,23 @@ class ArmSweep(NamedTuple):
     run_s: float
 
 
-def run_arm_sweep(config: dict, store_dir=None, progress: bool = True, mesh=None) -> ArmSweep:
+def run_arm_sweep(
+    config: dict, store_dir=None, progress: bool = True, mesh=None, *, overwrite: bool = False
+) -> ArmSweep:
     """Sample the designs of ``config`` and evaluate :func:`arm_sweep_metrics` on all.
 
     Arguments:
         config: a validated configuration (:data:`ARM_SWEEP_SCHEMA`).
         store_dir: folder for finished chunks; with it the sweep is resumable (re-running
-            the same configuration skips the chunks already on disk).
+            the same configuration skips the chunks already on disk that pass the
+            store's checks; a folder of another configuration is refused).
         progress: tqdm progress bar.
         mesh: device mesh (default: all local devices).
+        overwrite: with ``store_dir``, delete its chunks and start afresh.
+
+    Raises:
+        ValueError: ``store_dir`` holds a sweep of another configuration (without
+            ``overwrite``), or a design's outputs are not finite.
     """
 
     designs = sample_arm_designs(config)
@@ -171,8 +180,9 @@ def run_arm_sweep(config: dict, store_dir=None, progress: bool = True, mesh=None
     if store_dir is not None:
         n_dev = len(jax.devices()) if mesh is None else mesh.size
 
-        def store(n_chunks):
-            return ChunkStore(store_dir, {**config, "n_devices": n_dev}, n_chunks)
+        def store(n_chunks, overwrite=False):
+            key = {**config, "n_devices": n_dev}
+            return ChunkStore(store_dir, key, n_chunks, overwrite=overwrite)
 
     r = run_sweep(
         lambda d: arm_sweep_metrics(d, grid),
@@ -183,6 +193,8 @@ def run_arm_sweep(config: dict, store_dir=None, progress: bool = True, mesh=None
         desc="arm sweep",
         store=store,
         batch_size=default_batch_size(),
+        overwrite=overwrite and store is not None,
+        finite=True,
     )
     rows = ArmSweepRow(*(np.asarray(v) for v in r.outputs))
     return ArmSweep(

@@ -34,6 +34,7 @@ from ojax.arm.joint_space import workspace
 from ojax.design import ArmDesign, Array, Fluid
 from ojax.mjx.contact import contact_node_mask
 from ojax.search import grid_offsets, shortest_path
+from ojax.swim._checks import check_int, is_concrete
 
 __all__ = ["GaitPlan", "Stroke", "Cycle", "gait_edge_costs", "plan_gait"]
 
@@ -42,7 +43,9 @@ GAIT_OFFSETS = grid_offsets(3, 26)
 
 
 class Stroke(NamedTuple):
-    """One planned stroke; rows past ``length`` repeat the last node.
+    """One planned stroke; rows past ``length`` repeat the last node. When not found:
+    ``length`` 0, every row the stroke's start node (node 0 when no node is allowed),
+    ``strength`` and ``impulse`` 0.
 
     Attributes:
         index: (max_len, 3) int32 joint-grid indices (i0, i1, i2).
@@ -99,13 +102,18 @@ class GaitPlan(NamedTuple):
         thrust: the in-sweep :class:`Stroke` (maximal thrust among y-monotone strokes).
         drag: the out-sweep + recovery :class:`Stroke` (minimal drag).
         cycle: :class:`Cycle`, thrust stroke then drag stroke.
-        start: () int32 flat index of the in-sweep start (max x among allowed nodes).
-        goal: () int32 flat index of the in-sweep end (min y among allowed nodes).
-        area_max: () largest projected area over allowed nodes (m^2).
-        area_min: () smallest projected area over allowed nodes (m^2).
+        start: () int32 flat index of the in-sweep start (max x among allowed nodes;
+            -1 when no node is allowed).
+        goal: () int32 flat index of the in-sweep end (min y among allowed nodes; -1
+            when no node is allowed).
+        area_max: () largest projected area over allowed nodes (m^2; 0 when none).
+        area_min: () smallest projected area over allowed nodes (m^2; 0 when none).
         net_strength: () thrust.strength - drag.strength (m^3).
         net_impulse: () thrust.impulse - drag.impulse (N s).
-        found: () bool, both strokes found and none truncated.
+        found: () bool, some node is allowed, both strokes found and none truncated
+            (a single allowed node is a one-node cycle of zero strength). When False no
+            field is NaN or inf: the strokes and the cycle have length 0 and the
+            strengths and impulses are 0.
     """
 
     thrust: Stroke
@@ -118,11 +126,6 @@ class GaitPlan(NamedTuple):
     net_strength: Array
     net_impulse: Array
     found: Array
-
-
-def _is_concrete(x) -> bool:
-    """Whether ``x`` has a value now (not a tracer of jit, vmap or grad)."""
-    return not isinstance(x, jax.core.Tracer)
 
 
 def gait_edge_costs(y: Array, area: Array, allowed: Array) -> tuple[Array, Array]:
@@ -182,6 +185,7 @@ def _stroke(res, ws, n: int, fluid: Fluid) -> Stroke:
 def _plan_gait(design: ArmDesign, fluid: Fluid, node_mask: Array, n: int, max_len: int):
     ws = workspace(design, n)
     allowed = ws.feasible & node_mask
+    some = jnp.any(allowed)  # else no plan: start and goal off the grid, found False
     x = jnp.where(allowed, ws.position[:, 0], -jnp.inf)
     y_flat = ws.position[:, 1]
     start = jnp.argmax(x).astype(jnp.int32)
@@ -190,10 +194,11 @@ def _plan_gait(design: ArmDesign, fluid: Fluid, node_mask: Array, n: int, max_le
     grid = lambda a: a.reshape(shape)  # noqa: E731
     y, area, ok = grid(y_flat), grid(ws.area), grid(allowed)
     c_thrust, c_drag = gait_edge_costs(y, area, ok)
-    s_idx = jnp.stack(jnp.unravel_index(start, shape)).astype(jnp.int32)
-    g_idx = jnp.stack(jnp.unravel_index(goal, shape)).astype(jnp.int32)
-    a_min = jnp.min(jnp.where(ok, area, jnp.inf))
-    a_max = jnp.max(jnp.where(ok, area, -jnp.inf))
+    off = jnp.where(some, 0, -1)  # a point outside the grid: the search finds nothing
+    s_idx = jnp.stack(jnp.unravel_index(start, shape)).astype(jnp.int32) + off
+    g_idx = jnp.stack(jnp.unravel_index(goal, shape)).astype(jnp.int32) + off
+    a_min = jnp.where(some, jnp.min(jnp.where(ok, area, jnp.inf)), 0.0)
+    a_max = jnp.where(some, jnp.max(jnp.where(ok, area, -jnp.inf)), 0.0)
     # thrust: zero heuristic (= the paper's H_thrust after the change of cost, MODEL.md)
     r_t = shortest_path(c_thrust, GAIT_OFFSETS, s_idx, g_idx, max_len=max_len)
     # drag: the paper's H_drag = A_min |y - y_goal|, the goal being the in-sweep start
@@ -221,13 +226,13 @@ def _plan_gait(design: ArmDesign, fluid: Fluid, node_mask: Array, n: int, max_le
         thrust=thrust,
         drag=drag,
         cycle=cycle,
-        start=start,
-        goal=goal,
+        start=jnp.where(some, start, -1),
+        goal=jnp.where(some, goal, -1),
         area_max=a_max,
         area_min=a_min,
         net_strength=thrust.strength - drag.strength,
         net_impulse=thrust.impulse - drag.impulse,
-        found=both & ~thrust.truncated & ~drag.truncated,
+        found=some & both & ~thrust.truncated & ~drag.truncated,
     )
 
 
@@ -245,12 +250,16 @@ def plan_gait(
     Arguments:
         design: :class:`~ojax.ArmDesign` (default: the paper's arm); scalar leaves, or
             use ``jax.vmap`` over a batch of designs.
-        n: grid points per joint (static, >= 2); the graph has n^3 nodes.
+        n: grid points per joint (static): an integer >= 2 (Python or NumPy int; bools
+            and floats are rejected); the graph has n^3 nodes.
         fluid: :class:`~ojax.Fluid` for the impulses (default water, C_d 1.2, V 0.1 m/s).
         node_mask: (n^3,) bool, nodes the arm may visit (flat workspace order); default
-            all. Infeasible towers (Eq. 18) are always excluded.
-        max_len: rows per stroke (static). Default ``8 n``; a stroke longer than that
-            is flagged by ``truncated`` (and ``found`` of the plan is False).
+            all (``vmap`` over a batch of masks for several). Infeasible towers (Eq. 18)
+            are always excluded. The start and goal are chosen among the allowed nodes;
+            when none is allowed the plan has ``found=False`` (:class:`GaitPlan`).
+        max_len: rows per stroke (static): an integer >= 2. Default ``8 n``; a stroke
+            longer than that is flagged by ``truncated`` (and ``found`` of the plan is
+            False).
         avoid_contacts: also exclude the nodes where an arm touches the body, the other
             arm, a leg or the ground, by the batched MJX contact check
             (:func:`ojax.contact_node_mask`; needs concrete designs, not under ``vmap``).
@@ -258,7 +267,12 @@ def plan_gait(
             (default ``CrawlDesign()``).
 
     Returns:
-        :class:`GaitPlan`.
+        :class:`GaitPlan` (its fields when nothing is found: there).
+
+    Raises:
+        ValueError: naming ``n``, ``max_len`` or ``node_mask`` (shape, dtype) outside
+            their valid range, or a design or fluid that fails its ``validate()``
+            (checked when concrete).
 
     Example:
         >>> import ojax
@@ -266,27 +280,24 @@ def plan_gait(
         >>> bool(plan.found), float(plan.thrust.strength) > float(plan.drag.strength)
         (True, True)
     """
-    if not isinstance(n, int) or n < 2:
-        raise ValueError(f"n (grid points per joint) must be an integer >= 2, got {n!r}")
-    max_len = 8 * n if max_len is None else max_len
-    if not isinstance(max_len, int) or max_len < 2:
-        raise ValueError(f"max_len must be an integer >= 2, got {max_len!r}")
+    n = check_int("n (grid points per joint)", n, 2)
+    max_len = 8 * n if max_len is None else check_int("max_len", max_len, 2)
     design = ArmDesign() if design is None else design
     fluid = Fluid() if fluid is None else fluid
     leaves = jax.tree_util.tree_leaves((design, fluid))
-    if all(_is_concrete(v) for v in leaves):
+    if all(is_concrete(v) for v in leaves):
         design.validate()
         fluid.validate()
     if node_mask is None:
         node_mask = jnp.ones(n**3, bool)
     node_mask = jnp.asarray(node_mask)
-    if node_mask.shape[-1:] != (n**3,) or node_mask.dtype != jnp.bool_:
+    if node_mask.shape != (n**3,) or node_mask.dtype != jnp.bool_:
         raise ValueError(
             f"node_mask must be a bool array of shape ({n**3},) = (n^3,), "
             f"got {node_mask.dtype} {node_mask.shape}"
         )
     if avoid_contacts:
-        if not all(_is_concrete(v) for v in jax.tree_util.tree_leaves(design)):
+        if not all(is_concrete(v) for v in jax.tree_util.tree_leaves(design)):
             raise ValueError("avoid_contacts needs a concrete design (not under jit/vmap)")
         node_mask = node_mask & ~jnp.asarray(contact_node_mask(design, n, body))
     return _plan_gait(design, fluid, node_mask, n, max_len)

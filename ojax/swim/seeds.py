@@ -3,6 +3,10 @@
 The in-sweep start (the workspace point of largest x) and end (least y) on the joint grid,
 the closed joint path of an A* gait plan, and a deterministic seed loop through the
 endpoints. Below both :mod:`ojax.swim.trajopt` and :mod:`ojax.swim.compare`.
+
+x and y are those of the arm base frame of Eq. 21 (:func:`ojax.workspace`): +y is the
+swimming direction; on the robot (:func:`ojax.robot_mjcf`) x points up and z sideways out
+of the body, so the largest x is the highest paddle point (MODEL.md, "The workspace grid").
 """
 
 from __future__ import annotations
@@ -15,6 +19,9 @@ from ojax.design import ArmDesign
 
 def stroke_endpoints(design: ArmDesign, n: int = 21):
     """The paper's in-sweep start (largest x) and end (smallest y) on the n^3 joint grid.
+
+    The same nodes as ``plan_gait(design, n).start`` and ``.goal`` (feasible nodes only);
+    x, y in the arm base frame (module docstring).
 
     Returns:
         (q_start, q_end), each (3,) joint angles (rad), NumPy float64.

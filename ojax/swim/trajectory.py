@@ -26,6 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ojax.design import ArmDesign, Array
+from ojax.swim._checks import check_finite, check_int, check_real, is_concrete
 
 #: Default stroke period (s): a 1 Hz stroke, the order of magnitude of the robot's
 #: paddling (the paper gives no period; MODEL.md).
@@ -50,10 +51,15 @@ class JointTrajectory(NamedTuple):
 
 def n_harmonics(coef: Array) -> int:
     """K, the number of harmonics of a (2K+1, 3) coefficient array."""
-    rows = coef.shape[-2]
-    if rows % 2 != 1:
-        raise ValueError(f"coef must have 2K+1 rows (odd), got shape {coef.shape}")
-    return (rows - 1) // 2
+    shape = jnp.shape(coef)
+    if len(shape) < 2 or shape[-2] % 2 != 1 or shape[-1] != 3:
+        raise ValueError(f"coef must have shape (2K+1, 3) (odd rows), got shape {shape}")
+    return (shape[-2] - 1) // 2
+
+
+def check_period(period) -> None:
+    """``period`` (T, s): a finite real number > 0 when concrete (a traced one passes)."""
+    check_real("period", period, 0, strict=True)
 
 
 def time_grid(m: int, period: float = DEFAULT_PERIOD, dtype=None) -> Array:
@@ -61,9 +67,17 @@ def time_grid(m: int, period: float = DEFAULT_PERIOD, dtype=None) -> Array:
 
     The periodic rectangle rule on this grid is spectrally accurate for smooth periodic
     integrands, so cycle integrals are ``sum(f(t_j)) * T / m``.
+
+    Arguments:
+        m: samples per cycle, an integer >= 4.
+        period: T (s), finite and > 0.
+        dtype: of the times (default the default float dtype).
+
+    Raises:
+        ValueError: naming ``m`` or ``period`` outside their valid range.
     """
-    if m < 4:
-        raise ValueError(f"m (samples per cycle) must be >= 4, got {m}")
+    m = check_int("m (samples per cycle)", m, 4)
+    check_period(period)
     return jnp.arange(m, dtype=dtype or jnp.result_type(float)) * (period / m)
 
 
@@ -71,14 +85,21 @@ def fourier_basis(t: Array, K: int, period: float = DEFAULT_PERIOD):
     """Fourier basis and its first two time derivatives at times ``t``.
 
     Arguments:
-        t: (...,) times (s).
-        K: number of harmonics (static).
-        period: T (s).
+        t: (...,) times (s), finite (checked when concrete).
+        K: number of harmonics (static): an integer >= 0 (Python or NumPy int; bools and
+            floats, even integral ones, are rejected); K = 0 is the constant basis.
+        period: T (s), finite and > 0 (checked when concrete).
 
     Returns:
         (B, dB, ddB), each (..., 2K+1): [1, cos(k w t), sin(k w t)] for k = 1..K and their
         first and second derivatives in t (1/s, 1/s^2).
+
+    Raises:
+        ValueError: naming ``t``, ``K`` or ``period`` outside their valid range.
     """
+    K = check_int("K", K, 0)
+    check_period(period)
+    check_finite("t", t)
     t = jnp.asarray(t)
     w = 2.0 * jnp.pi / period
     k = jnp.arange(1, K + 1, dtype=t.dtype)
@@ -119,13 +140,17 @@ def evaluate(coef: Array, t: Array, design: ArmDesign, period: float = DEFAULT_P
     """Sample the trajectory of ``coef`` and its derivatives at times ``t``.
 
     Arguments:
-        coef: (2K+1, 3) Fourier coefficients of z (rad).
-        t: (M,) times (s).
+        coef: (2K+1, 3) Fourier coefficients of z (rad), finite (checked when concrete;
+            traced non-finite coefficients give non-finite samples).
+        t: (M,) times (s), finite (checked when concrete).
         design: an :class:`~ojax.ArmDesign` (uses ``q_min``, ``q_max``).
-        period: T (s).
+        period: T (s), finite and > 0 (checked when concrete).
 
     Returns:
         :class:`JointTrajectory` with (M, 3) arrays q (rad), qd (rad/s), qdd (rad/s^2).
+
+    Raises:
+        ValueError: naming ``coef``, ``t`` or ``period`` outside their valid range.
 
     Example:
         >>> import ojax, jax.numpy as jnp
@@ -135,7 +160,9 @@ def evaluate(coef: Array, t: Array, design: ArmDesign, period: float = DEFAULT_P
         >>> tr.q.shape
         (16, 3)
     """
-    B, dB, ddB = fourier_basis(t, n_harmonics(coef), period)
+    K = n_harmonics(coef)
+    check_finite("coef", coef)
+    B, dB, ddB = fourier_basis(t, K, period)
     z, zd, zdd = B @ coef, dB @ coef, ddB @ coef
     _, qr = joint_center_radius(design)
     s, c = jnp.sin(z), jnp.cos(z)
@@ -151,18 +178,26 @@ def fit(q: Array, t: Array, design: ArmDesign, K: int, period: float = DEFAULT_P
     Used to put a planned (A*) joint path onto the smooth basis.
 
     Arguments:
-        q: (M, 3) joint angles (rad) in [q_min, q_max], M >= 2K+1.
-        t: (M,) their times in [0, T) (s).
+        q: (M, 3) joint angles (rad) in [q_min, q_max], M >= 2K+1, finite (checked
+            when concrete).
+        t: (M,) their times in [0, T) (s), finite (checked when concrete).
         design: an :class:`~ojax.ArmDesign`.
-        K: harmonics.
-        period: T (s).
+        K: harmonics, an integer >= 0 (as in :func:`fourier_basis`).
+        period: T (s), finite and > 0.
 
     Returns:
         (2K+1, 3) coefficients.
+
+    Raises:
+        ValueError: naming ``q``, ``t``, ``K`` or ``period`` outside their valid range.
     """
+    K = check_int("K", K, 0)
+    check_finite("q", q, " of shape (M, 3)")
     q, t = jnp.asarray(q), jnp.asarray(t)
-    if q.ndim != 2 or q.shape[-1] != 3 or t.shape != q.shape[:1]:
-        raise ValueError(f"q must be (M, 3) with t (M,), got q {q.shape} and t {t.shape}")
+    if q.ndim != 2 or q.shape[-1] != 3:
+        raise ValueError(f"q must have shape (M, 3), got {q.shape}")
+    if t.shape != q.shape[:1]:
+        raise ValueError(f"t must have shape (M,) = {q.shape[:1]} (one time per q), got {t.shape}")
     if q.shape[0] < 2 * K + 1:
         raise ValueError(f"q needs at least 2K+1 = {2 * K + 1} samples, got {q.shape[0]}")
     B, _, _ = fourier_basis(t, K, period)
@@ -210,15 +245,29 @@ def from_path(
     rounded by the truncation at K harmonics.
 
     Arguments:
-        q_path: (N, 3) joint angles (rad) of a closed loop (e.g. thrust + drag stroke).
+        q_path: (N, 3) finite joint angles (rad) of a closed loop (e.g. thrust + drag
+            stroke), concrete, with at least two distinct points.
         design: an :class:`~ojax.ArmDesign`.
-        K: harmonics.
-        period: T (s).
-        m: resampling points (>= 2K+1).
+        K: harmonics, an integer >= 0 (as in :func:`fourier_basis`).
+        period: T (s), finite and > 0.
+        m: resampling points, an integer >= 2K+1.
 
     Returns:
         (2K+1, 3) coefficients, dtype of ``design.q_min``.
+
+    Raises:
+        ValueError: naming ``q_path``, ``K``, ``period`` or ``m`` outside their valid
+            range.
     """
+    K = check_int("K", K, 0)
+    m = check_int("m (resampling points)", m, 2 * K + 1)
+    check_period(period)
+    if not is_concrete(q_path):
+        raise ValueError("q_path must be concrete (a NumPy or device array), not traced")
+    shape = np.shape(q_path)
+    if len(shape) != 2 or shape[1] != 3 or shape[0] < 2:
+        raise ValueError(f"q_path must have shape (N, 3) with N >= 2, got {shape}")
+    check_finite("q_path", q_path, " of shape (N, 3)")
     qs = resample_closed_path(q_path, m, period)
     tt = np.arange(m) * (period / m)
     w = 2 * np.pi / period
@@ -238,12 +287,19 @@ def random_coef(key: Array, K: int, scale: float = 1.0, dtype=None) -> Array:
 
     Arguments:
         key: a ``jax.random`` key (fixes the seed, hence determinism).
-        K: harmonics.
-        scale: amplitude of the first harmonic (rad of z).
+        K: harmonics, an integer >= 0 (as in :func:`fourier_basis`).
+        scale: amplitude of the first harmonic (rad of z), finite and >= 0 (checked when
+            concrete).
+        dtype: of the coefficients (default the default float dtype).
 
     Returns:
         (2K+1, 3) coefficients.
+
+    Raises:
+        ValueError: naming ``K`` or ``scale`` outside their valid range.
     """
+    K = check_int("K", K, 0)
+    check_real("scale", scale, 0)
     dtype = dtype or jnp.result_type(float)
     k = jnp.concatenate([jnp.ones(1), jnp.arange(1, K + 1), jnp.arange(1, K + 1)])
     return jax.random.normal(key, (2 * K + 1, 3), dtype) * (scale / k.astype(dtype))[:, None]

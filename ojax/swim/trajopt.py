@@ -33,6 +33,7 @@ import numpy as np
 import optax
 
 from ojax.design import ArmDesign, Array, Fluid
+from ojax.swim._checks import check_finite, check_int, check_real, is_concrete
 from ojax.swim.paddle import CycleMetrics, cycle_metrics
 from ojax.swim.seeds import gait_cycle_path, seed_path
 from ojax.swim.trajectory import (
@@ -99,7 +100,9 @@ class TrajOptResult(NamedTuple):
         init_objective: Phi at the (projected) initialization.
         history: (adam_steps + lbfgs_steps,) Phi of each iterate, in order.
         grad_norm: |dPhi/dcoef| at ``coef``.
-        converged: grad_norm <= gtol.
+        converged: grad_norm <= gtol and ``coef`` and ``objective`` finite; False for a
+            non-finite initialization (possible only when it is traced, e.g. under
+            ``jit``: a concrete one is rejected), whose fields are then NaN.
         metrics: :class:`~ojax.CycleMetrics` of ``coef``.
         init_metrics: :class:`~ojax.CycleMetrics` of the initialization.
     """
@@ -217,7 +220,7 @@ def optimize_core(coef0, design, fluid, pin, cfg: TrajOptConfig) -> TrajOptResul
         init_objective=-best0[1],
         history=jnp.concatenate([h_adam, h_lbfgs]),
         grad_norm=gn,
-        converged=gn <= cfg.gtol,
+        converged=(gn <= cfg.gtol) & jnp.isfinite(phi) & jnp.all(jnp.isfinite(coef)),
         metrics=met,
         init_metrics=met0,
     )
@@ -241,44 +244,69 @@ def initial_coef(init, design: ArmDesign, K: int, period: float, key=None) -> Ar
     if init is None:  # deterministic breaststroke seed through the paper's start/end points
         return from_path(seed_path(design), design, K, period)
     if hasattr(init, "cycle") and hasattr(init, "thrust"):  # an A* GaitPlan
+        if is_concrete(init.found) and not bool(np.all(init.found)):
+            raise ValueError("init: the GaitPlan has no cycle (its found is False)")
         return from_path(gait_cycle_path(init), design, K, period)
-    arr = jnp.asarray(init, dtype=dt)
+    try:
+        arr = jnp.asarray(init, dtype=dt)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"init must be (2K+1, 3) coefficients or an (N, 3) path: {e}") from None
     if arr.ndim != 2 or arr.shape[-1] != 3:
         raise ValueError(f"init must be (2K+1, 3) coefficients or an (N, 3) path, got {arr.shape}")
+    check_finite("init", init, " (coefficients or path)")
     if arr.shape[0] == 2 * K + 1:
         return arr
-    return from_path(np.asarray(arr), design, K, period)
+    if not is_concrete(arr):
+        raise ValueError(f"init: a traced init must be {(2 * K + 1, 3)} coefficients, got a path")
+    try:
+        return from_path(np.asarray(arr), design, K, period)
+    except ValueError as e:  # the path is bad: name the argument it came from
+        raise ValueError(f"init (an (N, 3) path): {e}") from None
 
 
-def _check_config(cfg: TrajOptConfig):
-    if cfg.metric not in METRICS:
-        raise ValueError(f"metric must be one of {METRICS}, got {cfg.metric!r}")
-    if cfg.K < 1:
-        raise ValueError(f"K (harmonics) must be >= 1, got {cfg.K}")
-    if cfg.m < 4 * cfg.K + 4:
-        raise ValueError(f"m (samples per cycle) must be >= 4K+4 = {4 * cfg.K + 4}, got {cfg.m}")
-    if cfg.adam_steps < 0 or cfg.lbfgs_steps < 0 or cfg.adam_steps + cfg.lbfgs_steps < 1:
-        raise ValueError(f"steps must be >= 0 with a positive sum, got {cfg[3:5]}")
-    if not cfg.period > 0:
-        raise ValueError(f"period must be > 0 s, got {cfg.period}")
-    if not (cfg.reg >= 0 and cfg.lr > 0 and cfg.scale > 0):
-        raise ValueError(f"need reg >= 0, lr > 0, scale > 0; got {cfg.reg}, {cfg.lr}, {cfg.scale}")
+def _steps(steps) -> tuple[int, int]:
+    """(adam, lbfgs) from ``steps``: a pair of integers >= 0 or a total >= 1 (2/3 Adam)."""
+    if not isinstance(steps, tuple | list) and np.ndim(steps) != 1:
+        total = check_int("steps", steps, 1)
+        return total - total // 3, total // 3
+    if len(steps) != 2:
+        raise ValueError(f"steps must be a total or a pair (adam, lbfgs), got {steps!r}")
+    adam, lbfgs = check_int("steps[0]", steps[0], 0), check_int("steps[1]", steps[1], 0)
+    if adam + lbfgs < 1:
+        raise ValueError(f"steps must be >= 0 with a positive sum, got {(adam, lbfgs)}")
+    return adam, lbfgs
 
 
 def make_config(
     K=3, period=DEFAULT_PERIOD, m=64, steps=(200, 100), lr=0.05, reg=DEFAULT_REG,
     metric="impulse", scale=None, pinned=False, gtol=1e-3,
 ) -> TrajOptConfig:  # fmt: skip
-    """A validated :class:`TrajOptConfig`; ``steps`` is (adam, lbfgs) or a total (2/3 Adam)."""
-    if isinstance(steps, int | np.integer):
-        steps = (int(steps) - int(steps) // 3, int(steps) // 3)
-    scale = DEFAULT_SCALE.get(metric, 1.0) if scale is None else float(scale)
-    cfg = TrajOptConfig(
-        int(K), float(period), int(m), int(steps[0]), int(steps[1]), float(lr), float(reg),
-        metric, scale, bool(pinned), float(gtol),
+    """A validated :class:`TrajOptConfig`; ``steps`` is (adam, lbfgs) or a total (2/3 Adam).
+
+    Valid ranges (a ValueError naming the argument otherwise): ``K`` an integer >= 1,
+    ``m`` an integer >= 4K+4, ``steps`` integers >= 0 with a positive sum (Python or
+    NumPy ints; bools and floats, even integral ones, are rejected), ``period``, ``lr``
+    and ``scale`` finite and > 0, ``reg`` and ``gtol`` finite and >= 0, ``metric`` one
+    of :data:`METRICS`. These are static (concrete Python or NumPy values).
+    """
+    if not isinstance(metric, str) or metric not in METRICS:
+        raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
+    K = check_int("K (harmonics)", K, 1)
+    m = check_int("m (samples per cycle)", m, 4 * K + 4)
+    adam, lbfgs = _steps(steps)
+    reals = {}
+    for name, v, low, strict in (
+        ("period", period, 0, True), ("lr", lr, 0, True), ("reg", reg, 0, False),
+        ("scale", DEFAULT_SCALE[metric] if scale is None else scale, 0, True),
+        ("gtol", gtol, 0, False),
+    ):  # fmt: skip
+        if not is_concrete(v):
+            raise ValueError(f"{name} must be a concrete number (static), not traced")
+        reals[name] = check_real(name, v, low, strict=strict)
+    return TrajOptConfig(
+        K, reals["period"], m, adam, lbfgs, reals["lr"], reals["reg"], metric,
+        reals["scale"], bool(pinned), reals["gtol"],
     )  # fmt: skip
-    _check_config(cfg)
-    return cfg
 
 
 def optimize_gait(
@@ -303,26 +331,38 @@ def optimize_gait(
     Arguments:
         design: an :class:`~ojax.ArmDesign` with scalar leaves (validated here).
         init: ``None`` (a random seed if ``key`` is given, else the deterministic seed loop
-            :func:`ojax.trajopt_compare.seed_path` through the paper's start and end
-            points), (2K+1, 3) coefficients, an (N, 3)
-            closed joint path (rad; fitted onto the basis at constant joint speed), or an A*
-            ``GaitPlan`` of :func:`ojax.plan_gait` (its cycle, fitted the same way).
-        steps: (adam_steps, lbfgs_steps), or a total.
+            :func:`ojax.trajopt_seed_path` through the paper's start and end
+            points), finite (2K+1, 3) coefficients, a finite (N, 3) closed joint path
+            (rad; fitted onto the basis at constant joint speed), or an A* ``GaitPlan``
+            of :func:`ojax.plan_gait` whose ``found`` is True (its cycle, fitted the same
+            way). Only coefficients may be traced (e.g. ``jit`` over ``init``); traced
+            non-finite ones give ``converged=False`` (and NaN fields) instead of an error.
+        steps: (adam_steps, lbfgs_steps), integers >= 0 with a positive sum, or a total
+            (an integer >= 1).
         fluid: :class:`~ojax.Fluid`.
-        K: Fourier harmonics per joint.
-        period: stroke period T (s).
-        m: samples per cycle for the integrals (>= 4K+4).
-        lr: Adam learning rate (rad of z per step).
-        reg: weight of the smoothness regularizer.
+        K: Fourier harmonics per joint, an integer >= 1 (bools and floats, even
+            integral ones, are rejected).
+        period: stroke period T (s), finite and > 0.
+        m: samples per cycle for the integrals, an integer >= 4K+4.
+        lr: Adam learning rate (rad of z per step), finite and > 0.
+        reg: weight of the smoothness regularizer, finite and >= 0.
         metric: "impulse" (velocity-dependent net impulse), "paper" (constant-V volume of
             water pushed) or "effort" (impulse minus :data:`WORK_PRICE` x hydrodynamic work).
-        scale: divisor of the metric in Phi (default :data:`DEFAULT_SCALE`).
-        pin: a :class:`Pin` (see :func:`make_pin`) to pass through fixed start/end points.
+        scale: divisor of the metric in Phi, finite and > 0 (default
+            :data:`DEFAULT_SCALE`).
+        pin: a :class:`Pin` (see :func:`make_pin`) to pass through fixed start/end points
+            (finite points, ``t_end`` in (0, period); checked when concrete).
         key: ``jax.random`` key of a random seed (used only when ``init`` is None).
-        gtol: gradient-norm tolerance of ``converged``.
+        gtol: gradient-norm tolerance of ``converged``, finite and >= 0.
 
     Returns:
         :class:`TrajOptResult`.
+
+    Raises:
+        ValueError: naming the argument, for any argument outside its valid range above
+            (``K``, ``m``, ``steps``, ``period``, ``lr``, ``reg``, ``scale``, ``gtol`` are
+            static and always checked; ``init`` and ``pin`` when concrete), or a design
+            or fluid that fails its ``validate()``.
 
     Example:
         >>> import ojax
@@ -339,14 +379,26 @@ def optimize_gait(
     design.validate()
     fluid.validate()
     cfg = make_config(K, period, m, steps, lr, reg, metric, scale, pin is not None, gtol)
+    _check_pin(pin, cfg.period)
     coef0 = initial_coef(init, design, cfg.K, cfg.period, key)
     if coef0.shape != (2 * cfg.K + 1, 3):
         raise ValueError(
             f"init coefficients must have shape {(2 * cfg.K + 1, 3)}, got {coef0.shape}"
         )
-    if pin is not None and not 0 < float(pin.t_end) < period:
-        raise ValueError(f"pin.t_end must lie in (0, period={period}), got {float(pin.t_end)}")
     return _optimize_jit(coef0, design, fluid, pin, cfg)
+
+
+def _check_pin(pin: Pin | None, period: float) -> None:
+    """Concrete pin fields: finite points and ``t_end`` in (0, period)."""
+    if pin is None:
+        return
+    check_finite("pin.z_start", pin.z_start)
+    check_finite("pin.z_end", pin.z_end)
+    if not is_concrete(pin.t_end):
+        return
+    t = np.asarray(pin.t_end)
+    if t.shape != () or not 0 < float(t) < period:
+        raise ValueError(f"pin.t_end must lie in (0, period={period}), got {t}")
 
 
 def optimize_gait_batch(
@@ -373,6 +425,8 @@ def optimize_gait_batch(
         )
     B = jnp.shape(designs.a)[0]
     dt = jnp.result_type(designs.q_min, float)
+    _check_pin(pin, cfg.period)
+    check_finite("init", init, " (coefficients)")
     coef0 = jnp.asarray(init, dt)
     if coef0.shape == (2 * cfg.K + 1, 3):
         coef0 = jnp.broadcast_to(coef0, (B, *coef0.shape))

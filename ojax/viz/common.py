@@ -44,8 +44,10 @@ def plot_workspace(ws: Workspace, path: Path | None = None, max_points: int = 40
         idx = np.linspace(0, len(p) - 1, max_points).astype(int)
         p, A = p[idx], A[idx]
     fig = plt.figure(figsize=(13, 9), layout="constrained")
+    fig.get_layout_engine().set(w_pad=0.1, wspace=0.08)
     ax3 = fig.add_subplot(2, 2, 1, projection="3d")
     sc = ax3.scatter(p[:, 0], p[:, 1], p[:, 2], c=A, s=2, cmap="viridis")
+    ax3.set_box_aspect(None, zoom=0.82)  # the z label inside the panel, clear of the next one
     ax3.set_xlabel("x (mm)")
     ax3.set_ylabel("y (mm)")
     ax3.set_zlabel("z (mm)")

@@ -13,12 +13,20 @@ from ojax.crawl.forces import Fig6Forces
 from ojax.viz.common import plt, save_figure
 
 
-def plot_fig6(data: Fig6Forces, path) -> Path:
+def plot_fig6(data: Fig6Forces, path, title: str | None = None) -> Path:
     """Fig. 6: A-1..A-4 normal forces per foot and half cycle vs theta; B friction forces.
 
-    ``data``: :func:`ojax.crawl.fig6_forces`'s forces.
+    Arguments:
+        data: :func:`ojax.crawl.fig6_forces`'s forces.
+        path: output file (format from the suffix).
+        title: figure title (e.g. the reading and anchoring of the cycle), or None.
+
+    Returns:
+        the path written.
     """
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)
+    if title:
+        fig.suptitle(title)
     th = np.degrees(data.theta)
     ph = data.phase
     panels = [
@@ -69,8 +77,14 @@ def plot_fig6(data: Fig6Forces, path) -> Path:
     return save_figure(fig, path, dpi=120)
 
 
-def plot_pareto(stride, sway, feasible, pareto, path, max_points: int = 50000) -> Path:
-    """Stride vs sway of (a subsample of) the feasible designs, Pareto front highlighted."""
+def plot_pareto(
+    stride, sway, feasible, pareto, path, max_points: int = 50000, title: str | None = None
+) -> Path:
+    """Stride vs sway of (a subsample of) the feasible designs, Pareto front highlighted.
+
+    ``stride``, ``sway`` (m), ``feasible``, ``pareto``: (N,) arrays of the sweep; ``title``:
+    axes title (e.g. the reading of Eqs. 15-16), or None.
+    """
     stride, sway = np.asarray(stride), np.asarray(sway)
     feas = np.flatnonzero(feasible)
     rng = np.random.default_rng(0)
@@ -89,32 +103,49 @@ def plot_pareto(stride, sway, feasible, pareto, path, max_points: int = 50000) -
     ax.plot(sway[pf] * 1e3, stride[pf] * 1e3, "o-", color="C3", ms=3, label="Pareto front")
     ax.set_xlabel("vertical sway (mm)")
     ax.set_ylabel("stride per cycle (mm)")
+    if title:
+        ax.set_title(title)
     ax.legend()
     ax.grid(alpha=0.3)
 
     return save_figure(fig, path, dpi=120)
 
 
-def plot_refinement(history, path) -> Path:
-    """Stride of each refined design vs optimizer step (infeasible iterates not drawn)."""
+def plot_refinement(history, path, labels=None) -> Path:
+    """Stride of each refined design vs optimizer step (infeasible iterates not drawn).
+
+    Arguments:
+        history: (steps + 1, k) stride (m) of each of the k designs per step (0: infeasible).
+        path: output file (format from the suffix).
+        labels: k names of the designs for the legend (default: their rank 1..k); each
+            legend entry adds the design's start and best feasible stride.
+
+    Returns:
+        the path written.
+    """
     h = np.asarray(history, dtype=np.float64) * 1e3
     h = np.where(h == 0, np.nan, h)  # infeasible iterates (objective masked to 0): gaps
-    fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
-    for k in range(h.shape[1]):
-        (line,) = ax.plot(h[:, k], lw=1)
+    k_all = h.shape[1]
+    labels = [f"design {k + 1}" for k in range(k_all)] if labels is None else list(labels)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5), constrained_layout=True)
+    for k in range(k_all):
+        (line,) = ax.plot(h[:, k], lw=1.2)
         if np.any(np.isfinite(h[:, k])):
             j = int(np.nanargmax(h[:, k]))
             ax.plot(j, h[j, k], "*", color=line.get_color(), ms=9)
-    ax.text(
-        0.01,
-        0.01,
-        "gaps: infeasible iterates; *: best feasible (kept)",
-        transform=ax.transAxes,
-        fontsize=8,
-    )
+            ax.plot(0, h[0, k], "o", color=line.get_color(), ms=4)  # the sweep's design
+            start = "infeasible" if not np.isfinite(h[0, k]) else f"{h[0, k]:.1f}"
+            line.set_label(f"{labels[k]}: {start} -> {h[j, k]:.1f} mm")
+        else:
+            line.set_label(f"{labels[k]}: no feasible iterate")
     ax.set_xlabel("Adam step")
     ax.set_ylabel("stride per cycle (mm)")
     ax.set_title("gradient refinement of the best sweep designs")
     ax.grid(alpha=0.3)
+    ax.legend(
+        title="start (o) -> best feasible stride (*, kept); gaps: infeasible iterates",
+        title_fontsize=7, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+        ncol=2, frameon=False,
+    )  # fmt: skip
 
     return save_figure(fig, path, dpi=120)

@@ -42,8 +42,9 @@ def plot_gait_workspace(ws: Workspace, plan: GaitPlan, ax=None, max_points: int 
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("z (mm)")
-    ax.legend(loc="upper left", fontsize=7)
-    ax.figure.colorbar(sc, ax=ax, shrink=0.6, label="projected area $A_p$ (mm$^2$)")
+    # below the axes, so that it covers no stroke
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2, fontsize=7, frameon=False)
+    ax.figure.colorbar(sc, ax=ax, shrink=0.6, pad=0.12, label="projected area $A_p$ (mm$^2$)")
     return ax
 
 
@@ -60,8 +61,13 @@ def plot_joint_angles(plan: GaitPlan, ax=None):
         ax.plot(np.arange(L), q[:, i], lw=2, label=rf"$\theta_{i + 1}$")
     ax.set_xlabel("node along the cycle")
     ax.set_ylabel("joint angle (deg, relative to $\\theta_{int}$)")
-    ax.legend(fontsize=8, ncol=2)
+    _legend_below(ax, ncol=5)
     return ax
+
+
+def _legend_below(ax, ncol: int) -> None:
+    """The legend under the x label, outside the data (it covers no curve)."""
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, fontsize=8, frameon=False)
 
 
 def plot_area_vs_y(plan: GaitPlan, ax=None):
@@ -79,7 +85,7 @@ def plot_area_vs_y(plan: GaitPlan, ax=None):
         ax.fill_between(y, 0, A, color=color, alpha=0.15)
     ax.set_xlabel("paddle y (mm)")
     ax.set_ylabel("projected area $A_p$ (mm$^2$)")
-    ax.legend(fontsize=8)
+    _legend_below(ax, ncol=2)
     return ax
 
 

@@ -14,15 +14,20 @@ MM = 1e3
 def plot_crawl_study(path, r, an, bound, mus, mt, ms) -> Path:
     """Stride over the toe x sole friction grid, against the analytic model, and rollouts.
 
+    Panels: the MJX stride per cycle over the grid; MJX and analytic strides against
+    ``mu_sole - mu_toe``; the measured anchor slip per cycle and the front foot's share
+    of the load; torso x of three rollouts.
+
     Arguments:
         path: the PNG to write (atomically).
         r: the :class:`~ojax.CrawlRollout` of the grid.
         an: ``analytic_stride``'s dict of analytic strides (m) per reading.
-        bound: the MJX model's no-slip stride bound (m).
+        bound: the MJX model's no-slip stride (m).
         mus: (n,) the friction values of the grid axes; mt, ms: (n*n,) toe and sole mu.
     """
     stride = np.asarray(r.stride)
-    fig, ax = plt.subplots(1, 3, figsize=(14, 4))
+    fig, axs = plt.subplots(2, 2, figsize=(12, 8.5))
+    ax = axs.ravel()
     n = mus.shape[0]
     h = 0.5 * (mus[1] - mus[0])
     lim = float(np.max(np.abs(stride))) * MM
@@ -34,18 +39,34 @@ def plot_crawl_study(path, r, an, bound, mus, mt, ms) -> Path:
     fig.colorbar(im, ax=ax[0])
     dmu = ms - mt
     ax[1].plot(dmu, stride * MM, "o", label="MJX")
+    ax[1].plot(dmu, an["mirrored"] * MM, "^", mfc="none", label="analytic (mirror reading)")
     ax[1].plot(dmu, an["printed"] * MM, "s", mfc="none", label="analytic (Eq. 15-16 printed)")
-    ax[1].plot(dmu, an["mirrored"] * MM, "^", mfc="none", label="analytic (rear mirrored)")
     ax[1].axhline(0, color="k", lw=0.5)
-    ax[1].axhline(bound * MM, color="gray", ls="--", lw=0.8, label="MJX no-slip bound")
-    ax[1].axhline(-bound * MM, color="gray", ls="--", lw=0.8)
+    for sgn in (1, -1):
+        ax[1].axhline(sgn * bound * MM, color="gray", ls="--", lw=0.8,
+                      label="MJX no-slip stride" if sgn > 0 else None)  # fmt: skip
     ax[1].set(xlabel="mu_sole - mu_toe", ylabel="stride (mm / cycle)", title="stride")
     ax[1].legend(fontsize=8)
-    for k in {int(np.argmax(stride)), int(np.argmin(stride)), int(np.argmin(np.abs(dmu)))}:
-        ax[2].plot(r.t, (np.asarray(r.x[k]) - float(r.x[k, 0])) * MM,
-                   label=f"toe {mt[k]:.1f}, sole {ms[k]:.1f}")  # fmt: skip
-    ax[2].set(xlabel="t (s)", ylabel="torso x (mm)", title="MJX crawl rollouts")
+    slip = np.asarray(r.anchor_slip()) * MM  # (B, 2 n_cycles)
+    ratio = ms / mt
+    ax[2].semilogx(ratio, slip[:, 0::2].mean(1), "o", label="front sole, body bends")
+    ax[2].semilogx(ratio, slip[:, 1::2].mean(1), "v", label="rear sole, body unbends")
+    share = float(np.mean(np.asarray(r.load_front())))
+    for x, ls in (((1 - share) / share, "--"), (share / (1 - share), ":")):
+        ax[2].axvline(x, color="gray", ls=ls, lw=0.8)
+    ax[2].axhline(0, color="k", lw=0.5)
+    ax[2].set_xticks([0.2, 0.5, 1, 2, 5], ["0.2", "0.5", "1", "2", "5"])
+    ax[2].minorticks_off()
+    ax[2].set(xlabel="mu_sole / mu_toe (lines: N_rear / N_front, N_front / N_rear)",
+              ylabel="anchor slip per half cycle (mm)",
+              title=f"measured anchor slip (front foot's load share {share:.2f})")  # fmt: skip
     ax[2].legend(fontsize=8)
+    for k in {int(np.argmax(stride)), int(np.argmin(stride)), int(np.argmin(np.abs(dmu)))}:
+        ax[3].plot(r.t, (np.asarray(r.x[k]) - float(r.x[k, 0])) * MM,
+                   label=f"toe {mt[k]:.1f}, sole {ms[k]:.1f}")  # fmt: skip
+    ax[3].set(xlabel="t (s)", ylabel="torso x (mm)", title="MJX crawl rollouts")
+    ax[3].legend(fontsize=8)
+    fig.tight_layout()
     return save_figure(fig, path)
 
 

@@ -106,8 +106,9 @@ def animate_stroke(frames, path: Path, fps: int = 15, dpi: int = 70) -> Path:
         frames: the frames to draw, e.g. :func:`ojax.cli.trajopt.stroke_frames`; any object
             with ``t`` (F,) time (s), ``chain`` (F, 7, 3) arm frame origins (m),
             ``pose`` (F, 4, 4) paddle poses (x_end = plate normal) and ``plate_side``
-            (m): the arm chain, the paddle plate (a square normal to x_end) and the
-            paddle path traced so far are drawn.
+            (m): the arm chain, its base, the paddle plate (a square normal to x_end)
+            and the paddle path traced so far are drawn and named in a legend, in a view
+            that holds the whole stroke at equal scales.
         path: the ``.gif`` to write.
         fps: frames per second; dpi: resolution.
     """
@@ -117,29 +118,41 @@ def animate_stroke(frames, path: Path, fps: int = 15, dpi: int = 70) -> Path:
     T = np.asarray(frames.pose)
     t = np.asarray(frames.t)
     side = float(frames.plate_side)
-    allp = chains.reshape(-1, 3)
-    lo, hi = allp.min(0) - side * MM, allp.max(0) + side * MM
-    fig = plt.figure(figsize=(5, 5))
+
+    def plate(k):  # the square plate of frame k, normal x_end (mm), closed
+        R, o = T[k, :3, :3], T[k, :3, 3]
+        u, v = R[:, 1] * side / 2, R[:, 2] * side / 2
+        return np.array([o + u + v, o - u + v, o - u - v, o + u - v, o + u + v]) * MM
+
+    # the view: every arm frame and plate corner, equal scales, a small margin
+    pts = np.concatenate([chains.reshape(-1, 3)] + [plate(k) for k in range(len(T))])
+    lo, hi = pts.min(0), pts.max(0)
+    pad = 0.05 * float(np.max(hi - lo)) + 1e-3
+    lo, hi = lo - pad, hi + pad
+    fig = plt.figure(figsize=(5.5, 5.5))
+    fig.subplots_adjust(left=0.0, right=0.94, bottom=0.02, top=0.93)
     ax = fig.add_subplot(projection="3d")
     images = []
     try:
         for k in range(chains.shape[0]):
             ax.cla()
             c = chains[k]
-            ax.plot(c[:, 0], c[:, 1], c[:, 2], "-o", color="C0", lw=3, ms=3)
-            R, o = T[k, :3, :3], T[k, :3, 3]
-            u, v = R[:, 1] * side / 2, R[:, 2] * side / 2
-            sq = np.array([o + u + v, o - u + v, o - u - v, o + u - v, o + u + v]) * MM
-            ax.plot(sq[:, 0], sq[:, 1], sq[:, 2], color="C3", lw=2)
+            ax.plot(c[:, 0], c[:, 1], c[:, 2], "-o", color="C0", lw=3, ms=3,
+                    label="arm: DH frame origins (Eqs. 19-21)")  # fmt: skip
+            ax.plot(*c[0], "ks", ms=5, label="base (on the body)")
+            sq = plate(k)
+            ax.plot(sq[:, 0], sq[:, 1], sq[:, 2], color="C3", lw=2, label="paddle plate")
             tip = T[: k + 1, :3, 3] * MM
-            ax.plot(tip[:, 0], tip[:, 1], tip[:, 2], color="0.5", lw=1)
+            ax.plot(tip[:, 0], tip[:, 1], tip[:, 2], color="0.5", lw=1, label="paddle path so far")
             ax.set_xlim(lo[0], hi[0])
             ax.set_ylim(lo[1], hi[1])
             ax.set_zlim(lo[2], hi[2])
+            ax.set_box_aspect(hi - lo, zoom=0.95)
             ax.set_xlabel("x (mm)")
             ax.set_ylabel("y (mm)")
             ax.set_zlabel("z (mm)")
-            ax.set_title(f"t = {t[k]:.2f} s (swim +y)")
+            ax.set_title(f"t = {t[k]:.2f} s (swim +y)", fontsize=10)
+            ax.legend(loc="upper left", fontsize=7, frameon=False)
             buf = io.BytesIO()
             fig.savefig(buf, format="png", dpi=dpi)
             buf.seek(0)

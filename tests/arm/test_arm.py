@@ -1,8 +1,9 @@
 """Swimming arm: Eq. 18 (tower height), Eqs. 19-21 (kinematics), projected area, thrust.
 
 References are independent float64 NumPy re-derivations: the arm as a product of elementary
-rotations/translations read off the geometry (not the DH table), and Eq. 18 from the
-vertex coordinates of a Kresling tower.
+rotations/translations read off the geometry (not the DH table), the printed Table 2 with
+its offsets as a literal NumPy DH chain, and Eq. 18 from the vertex coordinates of a
+Kresling tower.
 """
 
 import dataclasses
@@ -52,9 +53,14 @@ def _tr(x, y, z):
     return T
 
 
-def np_fk(q, d):
+#: Table 2's offsets of rows 1' and 3' (180 deg, -80 deg) turn the paddle about its axis.
+PADDLE_TWIST_REF = np.pi + np.deg2rad(-80.0)
+
+
+def np_fk(q, d, twist=PADDLE_TWIST_REF):
     """Tower 1 rises d_0 and twists about z; tower 2 hangs off its side face (inradius a/2
-    of the square) along -y, twisting about -y; tower 3 feathers the paddle about its axis."""
+    of the square) along -y, twisting about -y; tower 3 feathers the paddle about its axis,
+    and the paddle frame is turned about that axis by ``twist`` (0: the printed Eq. 21)."""
     a, L_s, L_p = float(d.a), float(d.L_s), float(d.L_p)
     th = float(d.theta_int) + np.asarray(q, float)
     H = [np_height(t, a, float(d.b), d.n) for t in th]
@@ -64,9 +70,38 @@ def np_fk(q, d):
         @ _rz(th[0])
         @ _tr(0, -(d1 - a / 2), -a / 2)
         @ _ry(-th[1])
-        @ _rz(th[2])
+        @ _rz(th[2] + twist)
         @ _tr(0, 0, d2)
     )
+
+
+def _np_dh(alpha, a, d, theta):
+    ca, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
+    return np.array(
+        [[ct, -ca * st, sa * st, a * ct], [st, ca * ct, -sa * ct, a * st], [0, sa, ca, d],
+         [0, 0, 0, 1.0]]
+    )  # fmt: skip
+
+
+def np_table2_fk(q, d):
+    """Table 2 as printed (offsets 180, 90, -80 deg; alpha_2' = +90 deg) with its three
+    corrections: alpha_1' = -90 deg, row 2 (a, theta) = (-a/2, -90 deg), d_2 = H_2."""
+    a, L_s, L_p = float(d.a), float(d.L_s), float(d.L_p)
+    th = float(d.theta_int) + np.asarray(q, float)
+    H = [np_height(t, a, float(d.b), d.n) for t in th]
+    deg = np.deg2rad
+    rows = [
+        (0, 0, H[0], 0),
+        (deg(-90), 0, L_s, th[0] + deg(180)),
+        (0, -a / 2, H[1], deg(-90)),
+        (deg(90), 0, L_s - a / 2, th[1] + deg(90)),
+        (0, 0, H[2], 0),
+        (0, 0, L_p, th[2] + deg(-80)),
+    ]
+    T = np.eye(4)
+    for r in rows:
+        T = T @ _np_dh(*r)
+    return T
 
 
 q_strategy = st.lists(st.floats(0.0, 1.2), min_size=3, max_size=3)
@@ -131,6 +166,7 @@ def test_fk_closed_form_equals_dh_chain_and_reference(q):
     Tdh = np.asarray(ojax.arm_fk_dh(q, d))
     np.testing.assert_allclose(T21, Tdh, atol=TOL_FK)
     np.testing.assert_allclose(T21, np_fk(np.asarray(q), d), atol=TOL_FK)
+    np.testing.assert_allclose(T21, np_table2_fk(np.asarray(q), d), atol=TOL_FK)
     R = T21[:3, :3]
     np.testing.assert_allclose(R @ R.T, np.eye(3), atol=TOL_FK)
     assert np.linalg.det(R) == pytest.approx(1.0, abs=TOL_FK)
@@ -146,7 +182,23 @@ def test_dh_table_rows_match_eq20():
     np.testing.assert_allclose(
         tab[:, 2], [H[0], 0.016, H[1], 0.016 - 0.0075, H[2], 0.02], atol=1e-15
     )
-    np.testing.assert_allclose(tab[[1, 3, 5], 3], [th[0], th[1] + np.pi / 2, th[2]], atol=1e-15)
+    offs = np.deg2rad([180.0, 90.0, -80.0])  # Table 2's offset column
+    np.testing.assert_allclose(tab[[1, 3, 5], 3], th + offs, atol=1e-15)
+
+
+def test_printed_eq21_and_paddle_twist():
+    """Table 2's offsets leave Eq. 21's translation and turn its rotation about z_end."""
+    from ojax.arm.kinematics import PADDLE_TWIST, arm_fk_from_joints
+
+    d = design64()
+    q = np.array([0.2, 0.9, 0.5])
+    j = ojax.arm_joints(jnp.asarray(q), d)
+    T0 = np.asarray(arm_fk_from_joints(j.theta_t, j.d, d.a, paddle_twist=0.0))
+    np.testing.assert_allclose(T0, np_fk(q, d, twist=0.0), atol=TOL_FK)  # printed Eq. 21
+    T = np.asarray(ojax.arm_fk(jnp.asarray(q), d))
+    np.testing.assert_allclose(T[:3, 3], T0[:3, 3], atol=TOL_FK)
+    assert PADDLE_TWIST == pytest.approx(np.deg2rad(100.0), abs=1e-15)
+    np.testing.assert_allclose(T0[:3, :3].T @ T[:3, :3], _rz(PADDLE_TWIST_REF)[:3, :3], atol=1e-12)
 
 
 def test_fk_broadcasts_over_leading_axes():
@@ -326,7 +378,7 @@ def test_workspace_marks_infeasible_nodes():
     ws = ojax.workspace(d, 5)
     assert not bool(np.all(ws.feasible)) and bool(np.any(ws.feasible))
     assert np.all(np.isfinite(np.asarray(ws.position)))
-    with pytest.raises(ValueError, match="b .panel side. too short"):
+    with pytest.raises(ValueError, match=r"^q_max \(joint range\) reaches the flat fold"):
         d.validate()
 
 
@@ -340,7 +392,9 @@ def test_workspace_marks_infeasible_nodes():
         (dict(b=0.0), "b"),
         (dict(L_p=-1.0), "L_p"),
         (dict(plate_area=0.0), "plate_area"),
-        (dict(b=0.008), "b"),
+        (dict(b=0.008), "q_max"),  # the flat fold at 44 deg < theta_int + 1.2 rad
+        (dict(b=0.001), "b"),  # too short for theta_int itself
+        (dict(q_min=np.array([-1.7, 0.0, 0.0])), "q_min"),
         (dict(q_min=np.array([0.0, 0.5, 0.0]), q_max=np.array([1.0, 0.4, 1.0])), "q_min"),
         (dict(q_max=np.array([1.0, 1.0])), "q_max"),
         (dict(n=2), "n"),

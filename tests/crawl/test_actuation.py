@@ -74,12 +74,12 @@ def test_every_crawl_function_takes_the_actuation():
 
 def test_fig6_forces_are_the_cycles_forces_per_mu():
     a = Actuation(n_half=6)
-    f = fig6_forces(mus=(0.2, 0.4), actuation=a)
+    f = fig6_forces(mus=(0.2, 0.4), actuation=a, rear="printed")
     assert f.F_R_front.shape == (2, 12) and f.theta.shape == (12,) and f.phase.shape == (12,)
     np.testing.assert_array_equal(f.mus, [0.2, 0.4])
     m = np.float32(0.4)
     d = ojax.CrawlDesign().replace(mu_toe_f=m, mu_sole_f=m, mu_toe_r=m, mu_sole_r=m)
-    c = ojax.crawl_cycle(a.profile(), a.dt, d)
+    c = ojax.crawl_cycle(a.profile(), a.dt, d, rear="printed", anchoring="no_slip")
     for k in ("F_R_front", "F_R_rear", "F_F_front", "F_F_rear"):
         np.testing.assert_allclose(getattr(f, k)[1], getattr(c, k), rtol=1e-6)
     # Newton's vertical law: the normal forces carry the weight on average over a cycle

@@ -167,7 +167,7 @@ def test_stride_gradient_matches_fd():
     base = ojax.CrawlDesign().astype(jnp.float64).replace(h_f=jnp.float64(0.018))
 
     def stride(d):
-        hc = ojax.half_cycle_displacement(0.1, 0.5, d)
+        hc = ojax.half_cycle_displacement(0.1, 0.5, d, rear="mirror")
         return hc.dx_1 + hc.dx_2 + 0.3 * hc.dy
 
     g = jax.grad(stride)(base)
@@ -184,15 +184,17 @@ def test_half_cycle_matches_numpy(d, th):
         b = np_beta(t, d)
         assume(np_leg(t - b, d["h_f"], d["H_f"], d["b_f"], d["r_f"])[2] > 0)
         assume(np_leg(t + b, d["h_r"], d["H_r"], d["b_r"], d["r_r"])[2] > 0)
-    hc = ojax.half_cycle_displacement(jnp.float64(th[0]), jnp.float64(th[1]), to_design(d))
+    hc = ojax.half_cycle_displacement(
+        jnp.float64(th[0]), jnp.float64(th[1]), to_design(d), rear="printed"
+    )
     np.testing.assert_allclose(
         [hc.dx_1, hc.dx_2, hc.dy, hc.dy_printed], np_half_cycle(th[0], th[1], d), atol=1e-12
     )
 
 
-def test_symmetric_design_stride_is_chord_change():
+def test_symmetric_design_printed_stride_is_chord_change():
     d = ojax.CrawlDesign().astype(jnp.float64)
-    hc = ojax.half_cycle_displacement(0.1, 0.5, d)
+    hc = ojax.half_cycle_displacement(0.1, 0.5, d, rear="printed")
     assert abs(float(hc.dy_printed)) < 1e-15  # symmetric legs: beta = 0
     np.testing.assert_allclose(
         hc.dx_1 + hc.dx_2, d.L * (np.sin(0.1) / 0.1 - np.sin(0.5) / 0.5), rtol=1e-12
@@ -257,12 +259,3 @@ def test_bracketed_root_unbracketed_is_masked():
     assert np.all(np.isfinite(np.asarray(r.x)))
     g = jax.grad(lambda c: bracketed_root(_cubic, 0.0, 1.0, (c,)).x)(10.0)
     assert float(g) == 0.0
-
-
-def test_mirror_reading_makes_halves_equal_for_symmetric_design():
-    d = ojax.CrawlDesign().astype(jnp.float64)
-    printed = ojax.half_cycle_displacement(0.1, 0.5, d)
-    mirror = ojax.half_cycle_displacement(0.1, 0.5, d, mirror_rear=True)
-    np.testing.assert_allclose(mirror.dx_1, printed.dx_1, rtol=1e-14)  # front terms unchanged
-    np.testing.assert_allclose(mirror.dx_2, mirror.dx_1, rtol=1e-12)  # mirror symmetry
-    assert float(mirror.dx_1 + mirror.dx_2) > 5 * float(printed.dx_1 + printed.dx_2)

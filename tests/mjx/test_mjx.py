@@ -5,6 +5,8 @@ References are independent: Eq. 21 (``ojax.arm_fk``) for the MJCF frames, C MuJo
 MJX compiles slowly on CPU, so the batch shapes are few and fixed (see conftest's cache).
 """
 
+import jax
+import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
@@ -12,20 +14,22 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import ojax
-from ojax.crawl import Actuation
+from ojax.crawl import DEFAULT_ACTUATION, Actuation, crawl_cycle
 from ojax.mjx import (
     CATEGORIES,
     check_contacts,
     contact_node_mask,
     crawl_rollout,
     crawl_rollout_c,
+    no_slip_stride,
     plate_drag,
     robot_mjcf,
     slide_coupling,
     slide_exact,
     swim_rollout,
 )
-from ojax.mjx.mjcf import ARM_GEOMS, ARM_MOVING, BODY_GEOMS, LEG_GEOMS
+from ojax.mjx.crawl_rollout import no_slip_offsets
+from ojax.mjx.mjcf import ARM_GEOMS, ARM_MOVING, BODY_GEOMS, FOOT_GEOMS, LEG_GEOMS, N_SEG
 
 #: MJX (float64) vs C MuJoCo on the same short crawl rollout: torso position (m).
 MJX_VS_C_TOL = 1e-6
@@ -67,8 +71,9 @@ def test_mjcf_structure():
         for i in range(3):
             assert joints[f"q{i}_{s}"] == J.mjJNT_HINGE
             assert joints[f"s{i}_{s}"] == J.mjJNT_SLIDE
-    for j in ("bend_f", "bend_r", "bend_leg_f", "bend_leg_r", "ankle_f", "ankle_r"):
+    for j in ("bend_f", "bend_r", "bend_leg_f", "bend_leg_r"):
         assert joints[j] == J.mjJNT_HINGE
+    assert not any("ankle" in j for j in joints)  # rigid legs (the paper's robot)
     assert m.neq == 6 and all(m.eq_type == mujoco.mjtEq.mjEQ_JOINT)
     # only explicit pairs collide
     assert np.all(m.geom_contype == 0) and np.all(m.geom_conaffinity == 0)
@@ -77,23 +82,21 @@ def test_mjcf_structure():
         for a, b in zip(m.pair_geom1, m.pair_geom2, strict=True)
     }
     assert len(pairs) == m.npair
-    n_expected = 4 + 3  # feet and body on the floor
+    n_expected = 2 + 3  # feet and body on the floor
     n_expected += 2 * len(ARM_MOVING) * (len(BODY_GEOMS) + len(LEG_GEOMS))  # arm-body/leg
     n_expected += 2 * len(ARM_GEOMS) + len(ARM_MOVING) ** 2  # arm-ground, arm-arm
     assert m.npair == n_expected
     assert frozenset(("plate_L", "plate_R")) in pairs
-    assert frozenset(("floor", "toe_f")) in pairs and frozenset(("floor", "sole_r")) in pairs
+    assert all(frozenset(("floor", g)) in pairs for g in FOOT_GEOMS)
     np.testing.assert_allclose(m.body_subtreemass[0], float(CRAWL.mass), rtol=1e-4)
-    # toe and sole have their own friction
-    toe = m.pair_friction[[i for i in range(m.npair) if "toe_f" in
-                           {m.geom(int(m.pair_geom1[i])).name, m.geom(int(m.pair_geom2[i])).name}]]  # fmt: skip
-    sole = m.pair_friction[[i for i in range(m.npair) if "sole_f" in
-                            {m.geom(int(m.pair_geom1[i])).name, m.geom(int(m.pair_geom2[i])).name}]]  # fmt: skip
-    np.testing.assert_allclose(toe[0, 0], float(CRAWL.mu_toe_f), rtol=1e-6)
-    np.testing.assert_allclose(sole[0, 0], float(CRAWL.mu_sole_f), rtol=1e-6)
+    # the feet's floor pairs carry the sole friction (the rollouts switch it per half)
+    for g in FOOT_GEOMS:
+        i = [k for k in range(m.npair) if g in
+             {m.geom(int(m.pair_geom1[k])).name, m.geom(int(m.pair_geom2[k])).name}]  # fmt: skip
+        np.testing.assert_allclose(m.pair_friction[i[0], 0], float(CRAWL.mu_sole_f), rtol=1e-6)
 
     crawl, swim = _model("crawl"), _model("swim")
-    assert crawl.npair == 7 and crawl.neq == 0 and crawl.nu == 4
+    assert crawl.npair == 5 and crawl.neq == 0 and crawl.nu == 4 and crawl.nv == 10
     assert swim.npair == 0 and swim.nu == 6 and swim.opt.gravity[2] == 0
     assert swim.jnt_type[0] == J.mjJNT_SLIDE
 
@@ -239,30 +242,105 @@ def test_plan_gait_avoid_contacts():
 
 
 # ---------------------------------------------------------------------------- crawling
-CRAWL_KW = dict(
-    actuation=Actuation(theta0=0.1, theta1=0.5, period=0.5), n_cycles=1, settle=0.2, timestep=0.002
-)
+#: One MJX batch for all crawl tests (one compilation): the default design's frictions
+#: (toe 0.2, sole 0.5) first, then the 3 x 3 subset {0.1, 0.3, 0.5}^2 of the study's
+#: 5 x 5 grid (toe slowest), both feet alike; default actuation, 3 cycles (the study's).
+GRID_MU = np.array([0.1, 0.3, 0.5])
+MU_TOE = np.r_[0.2, np.repeat(GRID_MU, 3)]
+MU_SOLE = np.r_[0.5, np.tile(GRID_MU, 3)]
+#: The default design's MJX stride agrees with the analytic one (mirror reading) this well.
+STRIDE_RTOL = 0.15
+#: At equal toe and sole friction a stride counts as zero below this fraction of the
+#: no-slip stride (2.9 mm per cycle for the default design: the size of the anchor slip
+#: the rollout measures at the default frictions, MODEL.md).
+ZERO_FRACTION = 0.10
 
 
 @pytest.fixture(scope="module")
-def crawl_pair():
-    """One compiled rollout: sole > toe friction, and the reverse setting."""
-    return crawl_rollout([0.1, 0.5], [0.5, 0.1], CRAWL, ARM, **CRAWL_KW)
+def crawl_grid():
+    return crawl_rollout(MU_TOE, MU_SOLE, CRAWL, ARM)
 
 
-def test_crawl_forward_only_when_sole_grips(crawl_pair):
-    r = crawl_pair
+@pytest.fixture(scope="module")
+def analytic_grid():
+    """Analytic strides (mirror reading) of the batch, one jit(vmap) call (m)."""
+    a = DEFAULT_ACTUATION._replace(n_half=32)
+    th = a.profile()
+
+    def one(mt, ms):
+        d = CRAWL.replace(mu_toe_f=mt, mu_toe_r=mt, mu_sole_f=ms, mu_sole_r=ms)
+        return crawl_cycle(th, a.dt, d, rear="mirror").stride
+
+    mt, ms = jnp.asarray(MU_TOE, jnp.float32), jnp.asarray(MU_SOLE, jnp.float32)
+    return np.asarray(jax.jit(jax.vmap(one))(mt, ms))
+
+
+def test_toe_arc_rolls_as_eqs_8_to_16():
+    """No-slip kinematics of the rigid legs = Eqs. 8-11, 15-16 (mirror reading), except
+    the body chord: the MJCF's polyline of N_SEG equal capsules instead of Eq. 13's arc.
+
+    Reference (NumPy): a symmetric robot keeps beta = 0, so alpha = theta and the stride
+    is 2 [l (sin a'_1 - sin a'_0) + r (a'_1 - a'_0)] + (chord_0 - chord_1).
+    """
+    other = CRAWL.replace(
+        h_f=np.float32(0.02), h_r=np.float32(0.02), b_f=np.float32(0.009),
+        b_r=np.float32(0.009), r_f=np.float32(0.003), r_r=np.float32(0.003),
+    )  # fmt: skip
+    th = np.array([0.1, 0.5])
+    for crawl in (CRAWL, other):
+        h, H, b, r, L = (float(getattr(crawl, k)) for k in ("h_f", "H_f", "b_f", "r_f", "L"))
+        l, a_eq = np.hypot(h + H + r, b - r), th + np.arctan2(b - r, h + H + r)  # Eqs. 8-9
+        poly = L * np.sin(th) / (N_SEG * np.sin(th / N_SEG))
+        legs = 2 * (l * (np.sin(a_eq[1]) - np.sin(a_eq[0])) + r * (a_eq[1] - a_eq[0]))
+        np.testing.assert_allclose(no_slip_stride(crawl, ARM), legs + poly[0] - poly[1], atol=1e-7)
+    # a symmetric robot stands level: the two offsets are mirror images
+    f, r = no_slip_offsets(0.3, CRAWL, ARM)
+    np.testing.assert_allclose(f, -r, atol=1e-9)
+
+
+def test_crawl_agrees_with_analytic_default_design(crawl_grid, analytic_grid):
+    r = crawl_grid
     assert bool(np.all(r.ok))
-    stride = np.asarray(r.stride)
-    assert stride[0] > 2e-3  # forward, millimetres per cycle
-    assert stride[1] < 0.0  # reverse frictions: no forward motion
-    z0 = m_z0()
-    assert np.all(np.asarray(r.z_min) > 0.8 * z0)  # stayed on its feet
+    assert np.all(np.asarray(r.z_min) > 0.8 * m_z0())  # stayed on its feet
+    s_mjx, s_an = float(r.stride[0]), float(analytic_grid[0])
+    assert s_an > 0.02  # mm per cycle: 29 mm
+    assert abs(s_mjx / s_an - 1.0) <= STRIDE_RTOL
 
 
-def test_mjx_matches_c_mujoco(crawl_pair):
-    ref = crawl_rollout_c(0.1, 0.5, CRAWL, ARM, **CRAWL_KW)
-    x = np.asarray(crawl_pair.x[0])
+def test_crawl_sign_over_friction_grid(crawl_grid, analytic_grid):
+    """Same direction as the analytic model in every cell; both ~0 on the diagonal."""
+    s_mjx, s_an = np.asarray(crawl_grid.stride)[1:], analytic_grid[1:]
+    mt, ms = MU_TOE[1:], MU_SOLE[1:]
+    zero = ZERO_FRACTION * no_slip_stride(CRAWL, ARM)
+    off = mt != ms
+    np.testing.assert_array_equal(np.sign(s_mjx[off]), np.sign(s_an[off]))
+    np.testing.assert_array_equal(np.sign(s_an[off]), np.sign(ms[off] - mt[off]))
+    assert np.all(np.abs(s_mjx[~off]) < zero) and np.all(np.abs(s_an[~off]) < zero)
+
+
+def test_crawl_slip_is_measured(crawl_grid):
+    """The stride is the no-slip stride plus the measured slip of the scheduled anchors;
+    where the sole grips 2.5 times better than the toe the anchors hold (slip below 10 %
+    of the no-slip stride), stay loaded (no lift-off) and their toes roll."""
+    r = crawl_grid
+    bound = no_slip_stride(CRAWL, ARM)
+    stride, slip = np.asarray(r.stride), np.asarray(r.slip_per_cycle())
+    np.testing.assert_allclose(stride, bound + slip, atol=0.03 * bound)
+    hold = np.flatnonzero(MU_SOLE >= 2.5 * MU_TOE - 1e-9)
+    assert 0 in hold and hold.size == 3
+    assert np.all(slip[hold] <= 0.0) and np.all(slip[hold] > -0.1 * bound)
+    unloaded = np.asarray(r.unloaded)[hold]  # (n, 2 n_cycles, 2): front, rear
+    assert np.all(unloaded[:, 0::2, 0] < 0.1) and np.all(unloaded[:, 1::2, 1] < 0.1)
+    # each anchored toe rolls forward by about r (alpha'_1 - alpha'_0) = 0.4 r per half
+    roll = np.asarray(r.roll)[hold]
+    np.testing.assert_allclose(roll[:, 0::2, 0], 0.4 * float(CRAWL.r_f), rtol=0.1)
+    np.testing.assert_allclose(roll[:, 1::2, 1], 0.4 * float(CRAWL.r_r), rtol=0.1)
+    assert 0.0 < float(r.load_front()[0]) < 0.5  # the arms' mass sits behind the torso
+
+
+def test_mjx_matches_c_mujoco(crawl_grid):
+    ref = crawl_rollout_c(0.2, 0.5, CRAWL, ARM)
+    x = np.asarray(crawl_grid.x[0])
     assert ref.shape[0] == x.shape[0]
     np.testing.assert_allclose(x, ref[:, 0], atol=MJX_VS_C_TOL)
 

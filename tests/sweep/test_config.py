@@ -18,6 +18,7 @@ def _write(tmp_path, text):
         ("crawl", "n_design = 10\n", "unknown key"),
         ("crawl", "[range]\nL = [0.03, 0.9]\n", r"range.L must be a pair .*within \[0.0, 0.5\]"),
         ("crawl", 'solver = "secant"\n', "solver must be one of"),
+        ("crawl", 'rear = "flipped"\n', r"rear must be one of \['mirror', 'printed'\]"),
         ("arm", "grid = 100\n", r"grid must be in \[3, 64\]"),
         ("arm", "[range]\nb = [0.02, 0.01]\n", "range.b must be a pair"),
         ("arm", "colour = 3\n", "unknown key"),

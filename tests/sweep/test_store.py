@@ -13,6 +13,7 @@ from ojax.sweep import runner, store
 from ojax.sweep.config import Param, load_config, validate_config
 from ojax.sweep.store import (
     ChunkStore,
+    ChunkWarning,
     atomic_write,
     config_hash,
     save_json_atomic,
@@ -38,13 +39,14 @@ def test_chunkstore_roundtrip_and_resume(tmp_path):
 
 def test_chunkstore_ignores_partial_files_and_rejects_other_configs(tmp_path):
     s = ChunkStore(tmp_path, {"a": 1}, n_chunks=2)
-    # a torn write (killed mid-write) leaves a truncated file or a temp file: neither counts
+    # a truncated chunk file or a temp file: neither counts (the first is named)
     s.path(0).write_bytes(b"PK\x03\x04 truncated")
     (tmp_path / ".chunk_000001.npz.abc.tmp").write_bytes(b"junk")
-    assert s.missing() == [0, 1]
+    with pytest.warns(ChunkWarning, match="chunk_000000.npz is unreadable"):
+        assert s.missing() == [0, 1]
     with pytest.raises(ValueError, match="another configuration"):
         ChunkStore(tmp_path, {"a": 2}, n_chunks=2)
-    with pytest.raises(ValueError, match="not finished"):
+    with pytest.raises(ValueError, match="not finished"), pytest.warns(ChunkWarning):
         s.gather()
     assert config_hash({"a": 1, "b": 2}) == config_hash({"b": 2, "a": 1})
 
@@ -123,7 +125,7 @@ def test_every_file_kind_gets_the_same_ordinary_permissions(tmp_path):
     with open(tmp_path / "plain.txt", "w") as f:  # what an ordinary open() gives
         f.write("x")
     expected = stat.S_IMODE((tmp_path / "plain.txt").stat().st_mode)
-    assert expected == 0o644 & ~umask
+    assert expected == 0o666 & ~umask
     fig, ax = plt.subplots()
     ax.plot([0, 1])
     paths = [

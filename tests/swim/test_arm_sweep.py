@@ -86,7 +86,7 @@ def test_metrics_vmap_equals_loop_and_plan_gait():
 
 def test_infeasible_design_is_masked_not_nan():
     bad = ojax.ArmDesign.create(jnp.float64, b=0.006)  # Eq. 18 fails over the range
-    row = jax.jit(lambda d: arm_sweep_metrics(d, 4))(bad)
+    row = jax.jit(lambda d: arm_sweep_metrics(d, 3))(bad)  # n = 3: the compile above
     assert not bool(row.feasible) and not bool(row.found)
     for v in row:
         assert np.all(np.isfinite(np.asarray(v, float)))
@@ -95,13 +95,13 @@ def test_infeasible_design_is_masked_not_nan():
 
 def _sweep_cmd(out: Path):
     return [
-        sys.executable, "-m", "ojax", "sweep", "arm", "--n-designs", "128", "--grid", "10",
+        sys.executable, "-m", "ojax", "sweep", "arm", "--n-designs", "64", "--grid", "8",
         "--chunk", "4", "--seed", "5", "--contact-check", "0", "--out", str(out), "--no-progress",
     ]  # fmt: skip
 
 
 def test_sweep_resumes_after_kill_with_identical_results(tmp_path):
-    env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(tmp_path / "jaxcache"), MPLBACKEND="Agg")
+    env = dict(os.environ, MPLBACKEND="Agg")
     env.pop("XLA_FLAGS", None)
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     subprocess.run(_sweep_cmd(ref), env=env, check=True, capture_output=True, timeout=600)
@@ -119,7 +119,7 @@ def test_sweep_resumes_after_kill_with_identical_results(tmp_path):
     p.wait(timeout=60)
     assert p.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
     done = sorted(chunks.glob("chunk_*.npz"))
-    assert 3 <= len(done) < 32 and not (cut / "arm_sweep.npz").exists()
+    assert 3 <= len(done) < 16 and not (cut / "arm_sweep.npz").exists()
     # resume: same configuration, same folder
     subprocess.run(_sweep_cmd(cut), env=env, check=True, capture_output=True, timeout=600)
     a, b = np.load(ref / "arm_sweep.npz"), np.load(cut / "arm_sweep.npz")

@@ -149,6 +149,33 @@ def test_strokes_and_cycle_are_consistent(plan4):
     np.testing.assert_array_equal(np.asarray(plan.cycle.phase)[:Lc] == 0, np.arange(Lc) < Lt)
 
 
+def test_stroke_endpoints_and_the_paper_s_stroke(plan4):
+    """The paper's start (largest x) and end (least y); the drag stroke's two ends.
+
+    Eq. 21: y = -c0 (d1 - a/2) - d2 s0 s1 with d2 = H(theta_2^t) + L_p falling in q2, so the
+    in-sweep ends at q2 = q_min and the recovery can only raise theta_3 first. The drag
+    stroke ends as the paper's does: the third joint alone turns the paddle from edge-on
+    to face-on into the in-sweep start ("water-cutting" to "water-pushing").
+    """
+    design, plan = plan4
+    ws = ojax.workspace(design, 4)
+    pos, q = np.asarray(ws.position), np.asarray(ws.q)
+    qs, qe = ojax.stroke_endpoints(design, 4)
+    np.testing.assert_array_equal(qs, q[int(np.argmax(pos[:, 0]))])
+    np.testing.assert_array_equal(qe, q[int(np.argmin(pos[:, 1]))])
+    np.testing.assert_array_equal(qs, q[int(plan.start)])
+    np.testing.assert_array_equal(qe, q[int(plan.goal)])
+    assert qe[2] == float(design.q_min[2])
+    L = int(plan.drag.length)
+    dq = np.diff(np.asarray(plan.drag.q)[:L], axis=0)
+    assert next(x for x in dq[:, 2] if x != 0) > 0  # theta_3 rises first in the recovery
+    tail = dq[-3:]  # n - 1 = 3 steps: the whole range of joint 2, joints 0 and 1 still
+    assert np.all(tail[:, :2] == 0) and np.all(tail[:, 2] > 0)
+    area = np.asarray(plan.drag.area)[:L] / float(design.plate_area)
+    assert area[-4] < 0.1
+    assert area[-1] == pytest.approx(float(plan.area_max) / float(design.plate_area))
+
+
 def test_node_mask_is_respected(plan4):
     design, plan = plan4
     inner = np.asarray(plan.thrust.node)[1 : int(plan.thrust.length) - 1]

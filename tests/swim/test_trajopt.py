@@ -285,8 +285,16 @@ def test_against_the_astar_gait_on_the_same_metrics():
         D64, q_path, F64, q_end=q_end, K=K, steps=STEPS, m=M, reg=REG, paper_reg=PAPER_REG,
         paper_K=PAPER_K,
     )  # fmt: skip
-    # the A* polyline scored by the paper's node rule is the planner's own net strength
-    np.testing.assert_allclose(c.astar.paper_net, plan.net_strength, rtol=1e-9)
+    # the A* polyline scored by the paper's signed node rule is the planner's net strength
+    # (sum |dy| x mean area per stroke) plus twice the drag stroke's backward (dy < 0) steps,
+    # which the signed rule counts as thrust: a NumPy re-derivation from the stroke's nodes
+    k = int(plan.drag.length)
+    y = np.asarray(plan.drag.position)[:k, 1]
+    area = np.asarray(plan.drag.area)[:k]
+    dy, mean_area = np.diff(y), 0.5 * (area[1:] + area[:-1])
+    backward = np.sum(np.where(dy < 0, -dy, 0.0) * mean_area)
+    ref = float(plan.net_strength) + 2.0 * backward
+    np.testing.assert_allclose(c.astar.paper_net, ref, rtol=1e-9)
     # pinned: the smooth stroke passes through the A* start and end points
     q = np.asarray(ojax.evaluate_trajectory(c.paper_opt.coef, jnp.array([0.0, c.t_end]), D64).q)
     np.testing.assert_allclose(q[0], q_path[0], atol=1e-9)
