@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ojax.arm.kinematics import arm_fk
 from ojax.design import ArmDesign, Array, Fluid
@@ -44,5 +46,14 @@ def thrust(area: Array, velocity: Array, fluid: Fluid) -> Array:
         area: projected area A_p (m^2), any shape.
         velocity: relative speed V (m/s), broadcasting with ``area``.
         fluid: :class:`~ojax.Fluid` (uses ``rho`` and ``C_d``).
+
+    A concrete negative or non-finite ``area`` raises a ValueError (traced ones are the
+    caller's: projected areas are >= 0 by construction).
     """
+    try:
+        a = np.asarray(area, dtype=np.float64)
+    except (jax.errors.TracerArrayConversionError, jax.errors.ConcretizationTypeError):
+        a = None
+    if a is not None and not np.all(np.isfinite(a) & (a >= 0)):
+        raise ValueError("area (projected area, m^2) must be finite and >= 0")
     return 0.5 * fluid.C_d * fluid.rho * area * jnp.square(velocity)

@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ojax.arm.kinematics import PADDLE_TWIST
 from ojax.arm.kresling import tower_feasible, tower_height
@@ -59,11 +60,12 @@ def workspace(design: ArmDesign, n: int) -> Workspace:
 
     Positions and normals are in the arm base frame of Eq. 21: origin at the first joint
     (the foot of tower 1), z along tower 1, +y forward (the swimming direction), x = y × z.
-    On the robot (:func:`ojax.robot_mjcf`, left arm) tower 1 points sideways out of the
-    body, so z is lateral (outward) and x points up; the first joint sits
-    ``ojax.mjx.mjcf.ARM_JOINT_HEIGHT`` = 10 mm above the body's baseline, its underside
-    (paper: "a 10 mm distance from the baseline"). The planner's in-sweep start, the grid point of largest
-    x, is thus the highest paddle position (MODEL.md, "The workspace grid").
+    On the robot (:func:`ojax.robot_mjcf`) tower 1 stands upright against the torso's
+    side, so z points up and x laterally outward (right arm; the left arm is its mirror
+    image, x to the left); the first joint sits ``ojax.mjx.mjcf.ARM_JOINT_HEIGHT`` = 10 mm
+    above the body's baseline, its underside (paper: "a 10 mm distance from the
+    baseline"). The planner's in-sweep start, the grid point of largest x, is thus the
+    paddle position that spreads out furthest sideways (MODEL.md, "The workspace grid").
 
     Arguments:
         design: an :class:`~ojax.ArmDesign` with scalar leaves (``vmap`` for batches).
@@ -78,8 +80,8 @@ def workspace(design: ArmDesign, n: int) -> Workspace:
         >>> ws.position.shape
         (512, 3)
     """
-    if n < 2:
-        raise ValueError(f"n (points per joint) must be >= 2, got {n}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+        raise ValueError(f"n (points per joint) must be an integer >= 2, got {n!r}")
     axes = joint_axes(design, n)  # (3, n): one row per joint
     theta_t = design.theta_int + axes  # Eq. 20
     offs = jnp.stack(jnp.broadcast_arrays(design.L_s, design.L_s, design.L_p))

@@ -105,6 +105,8 @@ def arm_fk(q: Array, design: ArmDesign) -> Array:
         >>> T.shape
         (4, 4)
     """
+    if jnp.ndim(q) < 1 or jnp.shape(q)[-1] != 3:
+        raise ValueError(f"q must hold 3 joint angles on its last axis, got shape {jnp.shape(q)}")
     j = arm_joints(q, design)
     return arm_fk_from_joints(j.theta_t, j.d, design.a)
 

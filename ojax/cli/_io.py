@@ -12,14 +12,12 @@ import contextlib
 import importlib
 import json
 import os
-import re
 import shutil
 import sys
 from pathlib import Path
 
-#: The chunk store's manifest and chunk file names (:class:`ojax.sweep.ChunkStore`).
+#: The chunk store's manifest file name (:class:`ojax.sweep.ChunkStore`).
 MANIFEST = "manifest.json"
-_CHUNK_FILE = re.compile(r"chunk_\d{6}\.npz")
 
 
 def note(prog: str, message: str) -> None:
@@ -124,8 +122,8 @@ def check_memory(n_bytes: int, what: str) -> None:
     free = available_memory()
     if free is not None and n_bytes > free:
         raise ValueError(
-            f"{what}: the sweep holds about {_size(n_bytes)} of designs and results in "
-            f"host memory, {_size(free)} available; sweep fewer designs"
+            f"{what}: the sweep holds about {_size(n_bytes)} of results in host memory, "
+            f"{_size(free)} available; sweep fewer designs"
         )
 
 
@@ -147,22 +145,6 @@ def check_store(folder, overwrite: bool) -> None:
             f"{man} is not a readable sweep manifest ({e}); delete it or pass --overwrite "
             "to start afresh"
         ) from None
-
-
-def cli_wording(message: str) -> str:
-    """A chunk store's refusal in the console script's words (``--overwrite``)."""
-    return message.replace("or overwrite to start afresh", "or pass --overwrite to start afresh")
-
-
-def clear_store(folder) -> None:
-    """Delete the manifest and the chunk files of a sweep's chunk folder (others are kept)."""
-    folder = Path(folder)
-    if not folder.is_dir():
-        return
-    for p in folder.iterdir():
-        if p.name == MANIFEST or _CHUNK_FILE.fullmatch(p.name):
-            with contextlib.suppress(FileNotFoundError):
-                p.unlink()
 
 
 def quiet_import(name: str) -> None:

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from ojax.cli._args import in_file, int_range, out_dir
-from ojax.cli._io import check_store, cli_wording, given_flags, merge_config, note, quiet_mjx
+from ojax.cli._io import check_store, given_flags, merge_config, note, quiet_mjx
 from ojax.cli.sweep import register_sweep
 
 _MM = 1e3
@@ -63,11 +63,13 @@ def run_arm_experiment(
     (configuration, counts, timing, best designs), ``arm_sweep_params.png`` and
     ``arm_sweep_best.png``. Returns the JSON metrics. ``overwrite``: delete the chunks
     in ``out/chunks`` and start afresh (else a folder of another configuration is
-    refused with a ValueError naming the settings that differ).
+    refused with a ValueError naming the settings that differ, before the note of the
+    work ahead).
     """
     import numpy as np
 
     from ojax.arm.joint_space import workspace
+    from ojax.sweep.runner import announce_start
     from ojax.sweep.store import save_json_atomic, save_npz_atomic
     from ojax.swim.arm_sweep import best_arm_designs, design_at, design_values, run_arm_sweep
     from ojax.swim.gait import plan_gait
@@ -76,15 +78,12 @@ def run_arm_experiment(
     out = Path(out)
     check_store(out / "chunks", overwrite)
     t0 = time.perf_counter()
-    note(
-        PROG,
+    ahead = (
         f"sweeping {config['n_designs']} designs with a {config['grid']}^3 joint grid; "
-        "compiling the gait search first (cached after the first run) ...",
+        "compiling the gait search first (cached after the first run) ..."
     )
-    try:
+    with announce_start(lambda: note(PROG, ahead)):  # once the store accepts the folder
         r = run_arm_sweep(config, store_dir=out / "chunks", progress=progress, overwrite=overwrite)
-    except ValueError as e:
-        raise ValueError(cli_wording(str(e))) from None
     note(PROG, f"writing the results and drawing the parameter figure into {out} ...")
     vals = design_values(r.designs)
     arrays = {f"design_{k}": v for k, v in vals.items()}

@@ -28,8 +28,6 @@ from ojax.cli._io import (
     check_free_space,
     check_memory,
     check_store,
-    clear_store,
-    cli_wording,
     given_flags,
     merge_config,
     note,
@@ -90,16 +88,19 @@ def run_crawl_experiment(
     ``crawl_refine.png`` into ``out`` (atomically), and prints a summary. The sweep
     resumes from ``out/chunks`` (``overwrite``: deletes its chunks first). ``actuation``:
     an :class:`ojax.Actuation` (default ``DEFAULT_ACTUATION``); ``lo``, ``hi``: the box
-    (default ``SWEEP_LO``, ``SWEEP_HI``).
+    (default ``SWEEP_LO``, ``SWEEP_HI``). The note of the work ahead goes to stderr once
+    the chunk store has accepted ``out/chunks``.
 
     Raises:
         ValueError: before any work, when the results cannot fit the free disk space of
-            ``out`` or the available host memory, or ``out/chunks`` is unusable.
+            ``out`` or the available host memory, or ``out/chunks`` is unusable or (without
+            ``overwrite``) holds a sweep of another configuration.
     """
     from ojax.crawl.dynamics import DEFAULT_ACTUATION
     from ojax.crawl.experiment import crawl_experiment, sweep_arrays
     from ojax.crawl.sweep import SWEEP_HI, SWEEP_LO, sweep_footprint
-    from ojax.sweep.store import save_json_atomic, save_npz_atomic
+    from ojax.sweep.runner import announce_start
+    from ojax.sweep.store import save_json_atomic
 
     out = Path(out)
     what = f"n_designs = {n_designs}"
@@ -107,30 +108,25 @@ def run_crawl_experiment(
     check_free_space(out, disk, what)
     check_memory(memory, what)
     check_store(out / "chunks", overwrite)
-    if overwrite:
-        clear_store(out / "chunks")
     t0 = time.perf_counter()
     refining = f", then refining the {refine_k} best ({refine_steps} Adam steps)"
-    note(
-        PROG,
+    ahead = (
         f"sweeping {n_designs} designs in chunks of {chunk}{refining if refine_k else ''} "
-        "(the first run compiles the crawl model) ...",
+        "(the first run compiles the crawl model) ..."
     )
-    try:
+    with announce_start(lambda: note(PROG, ahead)):  # once the store accepts the folder
         res = crawl_experiment(
             n_designs, chunk=chunk, seed=seed,
             actuation=DEFAULT_ACTUATION if actuation is None else actuation, top_k=top_k,
             refine_k=refine_k, refine_steps=refine_steps, progress=progress, solver=solver,
             rear=rear, lo=SWEEP_LO if lo is None else lo, hi=SWEEP_HI if hi is None else hi,
-            store_dir=out / "chunks",
+            store_dir=out / "chunks", overwrite=overwrite,
         )  # fmt: skip
-    except ValueError as e:
-        raise ValueError(cli_wording(str(e))) from None
     note(PROG, f"writing the results and drawing the figures into {out} ...")
     from ojax.viz.crawl import plot_pareto, plot_refinement
 
     r = res.sweep
-    save_npz_atomic(out / "crawl_sweep.npz", sweep_arrays(r))
+    save_npz_by_rows(out / "crawl_sweep.npz", sweep_arrays(r))
     obj = r.objectives
     plot_pareto(
         obj.stride, obj.sway, obj.feasible, r.pareto, out / "crawl_pareto.png",
@@ -145,6 +141,39 @@ def run_crawl_experiment(
     save_json_atomic(out / "crawl_sweep.json", metrics)
     _print_summary(metrics)
     return metrics
+
+
+def save_npz_by_rows(path, arrays: dict, block: int = 1 << 20) -> None:
+    """``np.savez`` of ``arrays`` to ``path``, atomically, each array ``block`` rows at a time.
+
+    Arguments:
+        path: the ``.npz`` file (:func:`ojax.sweep.store.atomic_write`).
+        arrays: ``{name: array}``; a value with ``shape``, ``ndim >= 1``, ``dtype`` and
+            row slices that is not a NumPy array (a :class:`ojax.crawl.sweep.SampleColumn`,
+            drawn on demand) is read and written ``block`` rows at a time, never held whole.
+        block: rows per read (>= 1).
+    """
+    import zipfile
+
+    import numpy as np
+
+    from ojax.sweep.store import atomic_write
+
+    def write(f) -> None:
+        with zipfile.ZipFile(f, mode="w", compression=zipfile.ZIP_STORED, allowZip64=True) as z:
+            for name, value in arrays.items():
+                with z.open(f"{name}.npy", mode="w", force_zip64=True) as out:
+                    if isinstance(value, np.ndarray) or getattr(value, "ndim", 0) < 1:
+                        np.lib.format.write_array(out, np.asanyarray(value), allow_pickle=False)
+                        continue
+                    dtype, shape = np.dtype(value.dtype), tuple(value.shape)
+                    header = {"descr": np.lib.format.dtype_to_descr(dtype)}
+                    header.update(fortran_order=False, shape=shape)
+                    np.lib.format.write_array_header_1_0(out, header)
+                    for s in range(0, shape[0], block):
+                        out.write(np.ascontiguousarray(value[s : s + block], dtype).tobytes())
+
+    atomic_write(path, write)
 
 
 def _print_summary(m: dict) -> None:

@@ -101,6 +101,8 @@ def actuation_profile(theta0, theta1, n_half: int):
     Returns:
         theta (2 n_half,) (rad).
     """
+    if isinstance(n_half, bool) or not isinstance(n_half, (int, np.integer)) or n_half < 1:
+        raise ValueError(f"n_half (samples per half cycle) must be an integer >= 1, got {n_half!r}")
     k = jnp.arange(2 * n_half)
     theta0 = jnp.asarray(theta0)
     return theta0 + (theta1 - theta0) * 0.5 * (1.0 - jnp.cos(jnp.pi * k / n_half))
@@ -108,6 +110,19 @@ def actuation_profile(theta0, theta1, n_half: int):
 
 #: Largest body angle of an actuation (rad): the range of the sweep configurations.
 THETA_MAX = 1.5
+
+
+def _check_positive(name: str, v) -> None:
+    """A concrete ``v`` must be finite and > 0 (ValueError naming ``name``); a traced one
+    is left to the caller's masks."""
+    try:
+        x = np.asarray(v, dtype=np.float64)
+    except (jax.errors.TracerArrayConversionError, jax.errors.ConcretizationTypeError):
+        return
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {v!r}") from None
+    if not (x.size and np.all(np.isfinite(x)) and np.all(x > 0)):
+        raise ValueError(f"{name} must be finite and > 0, got {v!r}")
 
 
 def _real(name: str, v) -> float:
@@ -295,7 +310,7 @@ def crawl_cycle(
     the rear foot in phase 1 (``hold = 1``), whatever the frictions.
 
     Arguments:
-        theta: (K,) body angles over one cycle (rad), K >= 3.
+        theta: (K,) body angles over one cycle (rad), K >= 4 (two samples per half).
         dT: sample spacing (s).
         design: :class:`ojax.CrawlDesign` (scalar leaves).
         g: gravitational acceleration (m/s^2).
@@ -317,6 +332,13 @@ def crawl_cycle(
     check_rear(rear)
     check_anchoring(anchoring)
     theta = jnp.asarray(theta)
+    if theta.ndim != 1 or theta.shape[0] < 4:
+        raise ValueError(
+            f"theta must be a (K,) cycle with K >= 4 (at least 2 samples per half), "
+            f"got shape {theta.shape}"
+        )
+    for name, v in (("dT", dT), ("tau", tau), ("g", g)):
+        _check_positive(name, v)
     d = design.astype(jnp.result_type(theta, *jax.tree_util.tree_leaves(design)))
     theta = theta.astype(d.L.dtype)
     st = body_path(theta, d)

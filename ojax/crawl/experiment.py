@@ -45,8 +45,13 @@ class CrawlExperiment(NamedTuple):
 
 
 def sweep_arrays(sweep: CrawlSweep) -> dict:
-    """The arrays of a sweep by name: ``design_<field>``, ``obj_<objective>``, ``pareto``."""
-    arrays = {f"design_{f}": np.asarray(getattr(sweep.designs, f)) for f in FIELDS}
+    """The arrays of a sweep by name: ``design_<field>``, ``obj_<objective>``, ``pareto``.
+
+    The designs are the sweep's own columns as they are (arrays, or
+    :class:`ojax.crawl.sweep.SampleColumn` drawn on demand: read them in row blocks to
+    keep the host from holding a whole column); the others are NumPy arrays.
+    """
+    arrays = {f"design_{f}": getattr(sweep.designs, f) for f in FIELDS}
     arrays.update({f"obj_{k}": np.asarray(v) for k, v in sweep.objectives._asdict().items()})
     arrays["pareto"] = np.asarray(sweep.pareto)
     return arrays
@@ -67,12 +72,14 @@ def crawl_experiment(
     lo: CrawlDesign = SWEEP_LO,
     hi: CrawlDesign = SWEEP_HI,
     store_dir=None,
+    overwrite: bool = False,
 ) -> CrawlExperiment:
     """Crawl sweep, best-design table, friction finding and refinement of the best designs.
 
     Arguments:
-        n_designs, chunk, seed, actuation, solver, rear, lo, hi, store_dir, progress: the
-            sweep, see :func:`ojax.run_crawl_sweep` (``rear`` also for the refinement).
+        n_designs, chunk, seed, actuation, solver, rear, lo, hi, store_dir, overwrite,
+            progress: the sweep, see :func:`ojax.run_crawl_sweep` (``rear`` also for the
+            refinement).
         top_k: rows of the best-design table (:func:`ojax.best_designs`).
         refine_k: the best designs to refine by Adam inside the box ``[lo, hi]`` (0: none).
         refine_steps: Adam steps of the refinement (:func:`ojax.refine_designs`).
@@ -83,14 +90,14 @@ def crawl_experiment(
     t0 = time.perf_counter()
     r = run_crawl_sweep(
         n_designs, chunk=chunk, seed=seed, actuation=actuation, progress=progress,
-        solver=solver, rear=rear, lo=lo, hi=hi, store_dir=store_dir,
+        solver=solver, rear=rear, lo=lo, hi=hi, store_dir=store_dir, overwrite=overwrite,
     )  # fmt: skip
     obj = r.objectives
     table = best_designs(r, top_k)
     refinement, ref_metrics = None, None
     if refine_k > 0 and r.n_feasible > 0:
         idx = np.array([row["index"] for row in table[:refine_k]])
-        start = jax.tree_util.tree_map(lambda x: np.asarray(x)[idx], r.designs)
+        start = jax.tree_util.tree_map(lambda x: np.asarray(x[idx]), r.designs)
         refinement = refine_designs(
             start, lo, hi, steps=refine_steps, actuation=actuation, rear=rear
         )

@@ -14,6 +14,7 @@ end behind the rear foot with the rear leg the mirror image of the front one
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import jax
@@ -88,11 +89,27 @@ class HalfCycle(NamedTuple):
     converged: jax.Array
 
 
+#: |x| below which :func:`_sinc` evaluates its Taylor series. sin(x)/x loses its
+#: derivatives to cancellation at small x (its first derivative cos(x)/x - sin(x)/x^2 is a
+#: difference of terms ~1/x): in float32 at x = 1e-3 the direct form's derivative is 5 % off
+#: and its second derivative 60 %. Below 1 the series (to x^16, truncation < 1e-17
+#: relative) is exact in both dtypes, and above 1 the direct form's cancellation is harmless.
+SINC_SERIES_BELOW = 1.0
+# Taylor coefficients of sin(x)/x in x^2: (-1)^k / (2k + 1)!, k = 0 ... 8
+_SINC_TAYLOR = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(9))
+
+
 def _sinc(x):
-    """sin(x)/x with the x -> 0 limit, NaN-free in value and gradient."""
-    small = jnp.abs(x) < 1e-3
+    """sin(x)/x with the x -> 0 limit: NaN-free, and its first and second derivatives agree
+    between float32 and float64 to about 1e-6 relative for every x (series below
+    ``SINC_SERIES_BELOW``, the direct form above)."""
+    small = jnp.abs(x) < SINC_SERIES_BELOW
     xs = jnp.where(small, 1.0, x)
-    return jnp.where(small, 1.0 - x * x / 6.0 + x**4 / 120.0, jnp.sin(xs) / xs)
+    xx = jnp.where(small, x, 0.0) ** 2
+    series = jnp.zeros_like(xx)
+    for c in reversed(_SINC_TAYLOR):  # Horner in x^2
+        series = series * xx + c
+    return jnp.where(small, series, jnp.sin(xs) / xs)
 
 
 def leg_equivalent(alpha, h, H, b, r) -> LegEquivalent:

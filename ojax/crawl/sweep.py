@@ -3,7 +3,9 @@ run through the generic chunked/sharded driver :func:`ojax.sweep.run_sweep`.
 
 Objectives: stride per cycle (maximize) and vertical sway (minimize), under the envelope
 (Fig. 5) and the model's own feasibility (beta converged, both feet in contact);
-infeasible designs are masked and counted.
+infeasible designs are masked and counted. The designs are drawn chunk by chunk from
+their place in the random stream (:func:`sample_designs`) and the result's designs are
+columns drawn on demand (:class:`SampleColumn`): the host never holds the whole sample.
 """
 
 from __future__ import annotations
@@ -47,7 +49,9 @@ class CrawlSweep(NamedTuple):
     """Result of :func:`run_crawl_sweep` (NumPy arrays of leading size N).
 
     Attributes:
-        designs: :class:`ojax.CrawlDesign` of (N,) arrays.
+        designs: :class:`ojax.CrawlDesign` of (N,) columns drawn on demand
+            (:class:`SampleColumn`: ``column[i]``, ``column[a:b]`` or ``column[indices]``
+            draw those rows only, ``np.asarray(column)`` the whole column).
         objectives: :class:`ojax.CrawlObjectives` of (N,) arrays (0 where infeasible).
         pareto: (N,) bool, the stride/sway Pareto front among feasible designs.
         n: designs evaluated.
@@ -102,7 +106,9 @@ def run_crawl_sweep(
             (a folder of another configuration is then taken over).
 
     Returns:
-        :class:`CrawlSweep`.
+        :class:`CrawlSweep`. The host never holds the whole sample: the sweep draws it
+        chunk by chunk and its ``designs`` draw the rows asked for; the objectives (a few
+        scalars per design) are held whole.
 
     Example:
         >>> r = run_crawl_sweep(2000, chunk=1000, progress=False)
@@ -113,7 +119,7 @@ def run_crawl_sweep(
     if solver not in ("newton", "closed"):
         raise ValueError(f"solver must be 'newton' or 'closed', got {solver!r}")
     check_rear(rear)
-    designs = sample_designs(lo, hi, n_designs, seed, block=chunk)
+    designs = design_sample(lo, hi, n_designs, seed)  # checks the box and n_designs
     theta0, theta1, n_half, period = actuation
     act32 = Actuation(np.float32(theta0), np.float32(theta1), int(n_half), np.float32(period))
     fn = partial(crawl_objectives, actuation=act32, solver=solver, rear=rear)
@@ -129,7 +135,8 @@ def run_crawl_sweep(
             return ChunkStore(store_dir, key, n_chunks, overwrite=overwrite)
 
     res = run_sweep(
-        fn, designs, chunk=chunk, mesh=mesh, progress=progress, desc="crawl sweep", store=store,
+        fn, partial(sample_designs, lo, hi, n_designs, seed), n=n_designs, chunk=chunk,
+        mesh=mesh, progress=progress, desc="crawl sweep", store=store,
         overwrite=overwrite and store is not None, finite=True,
     )  # fmt: skip
     obj = res.outputs
@@ -165,10 +172,29 @@ def sample_designs(lo, hi, n: int, seed: int = 0, start: int = 0, stop=None, *, 
         A pytree like ``lo`` with leaves of shape (stop - start, *leaf_shape), lo's dtype.
     """
     stop = n if stop is None else stop
+    columns = design_sample(lo, hi, n, seed, block=block)
+    if not 0 <= start <= stop <= n:
+        raise ValueError(f"rows [{start}, {stop}) of {n} in blocks of {block}: out of range")
+    return jax.tree_util.tree_map(lambda c: c.rows(start, stop), columns)
+
+
+def design_sample(lo, hi, n: int, seed: int = 0, *, block: int = 65536):
+    """The sample ``ojax.uniform_batch(lo, hi, n, seed)`` as columns drawn on demand.
+
+    Arguments:
+        lo, hi: pytrees of the same structure (e.g. two :class:`ojax.CrawlDesign`), hi >= lo.
+        n: size of the sample (>= 1); ``seed``: its random seed.
+        block: rows drawn at a time (>= 1), see :func:`sample_designs`.
+
+    Returns:
+        A pytree like ``lo`` whose leaves are :class:`SampleColumn` of shape
+        (n, *leaf_shape): indexing one draws those rows only, bit-identical to the same
+        rows of ``uniform_batch``.
+    """
     if n < 1:
         raise ValueError(f"n_designs must be >= 1 (valid range [1, inf)), got {n}")
-    if not 0 <= start <= stop <= n or block < 1:
-        raise ValueError(f"rows [{start}, {stop}) of {n} in blocks of {block}: out of range")
+    if block < 1:
+        raise ValueError(f"block must be >= 1, got {block}")
     lo_l, tree = jax.tree_util.tree_flatten(lo)
     hi_l = jax.tree_util.tree_leaves(hi)
     out, offset = [], 0  # offset: draws of the leaves before this one (uniform_batch's order)
@@ -176,17 +202,104 @@ def sample_designs(lo, hi, n: int, seed: int = 0, start: int = 0, stop=None, *, 
         a, b = np.asarray(a), np.asarray(b)
         if np.any(b < a):
             raise ValueError(f"uniform_batch: hi must be >= lo, got lo={a}, hi={b}")
-        size = int(np.prod(a.shape, dtype=np.int64))
-        leaf = np.empty((stop - start, *a.shape), a.dtype)
-        for s in range(start, stop, block):
-            m = min(block, stop - s)
-            bits = np.random.PCG64(seed)
-            bits.advance(offset + s * size)
-            u = np.random.Generator(bits).random((m, *a.shape))
-            leaf[s - start : s - start + m] = (a + (b - a) * u).astype(a.dtype)
-        out.append(leaf)
-        offset += n * size
+        out.append(SampleColumn(a, b, n, seed, offset, block))
+        offset += n * int(np.prod(a.shape, dtype=np.int64))
     return jax.tree_util.tree_unflatten(tree, out)
+
+
+class SampleColumn:
+    """One leaf of a random design sample (:func:`design_sample`), drawn on demand.
+
+    ``column[i]`` (an integer), ``column[a:b]`` (a slice) and ``column[indices]`` (an
+    integer array, or a boolean mask of length n) draw those rows only, at most ``block``
+    rows of float64 draws at a time; ``np.asarray(column)`` draws the whole column.
+    Every row is bit-identical to that row of ``uniform_batch(lo, hi, n, seed)``. Not a
+    JAX type: index it (or ``np.asarray`` it) before passing rows to a jitted function.
+
+    Arguments:
+        lo, hi: the leaf's bounds (hi >= lo; lo's dtype is the column's).
+        n, seed: the size and seed of the whole sample.
+        offset: draws of the random stream taken by the leaves before this one.
+        block: rows drawn at a time (>= 1).
+
+    Attributes:
+        shape: ``(n, *leaf_shape)``; dtype: lo's dtype; ndim: ``len(shape)``.
+    """
+
+    def __init__(self, lo, hi, n: int, seed: int, offset: int, block: int):
+        self._lo, self._hi = np.asarray(lo), np.asarray(hi)
+        self._seed, self._offset, self._block = seed, int(offset), int(block)
+        self.shape = (int(n), *self._lo.shape)
+        self.dtype = self._lo.dtype
+        self.ndim = len(self.shape)
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __repr__(self) -> str:
+        return f"SampleColumn(shape={self.shape}, dtype={self.dtype}, seed={self._seed})"
+
+    def rows(self, start: int, stop: int) -> np.ndarray:
+        """Rows ``[start, stop)`` (``0 <= start <= stop <= n``) as a NumPy array."""
+        n, size = self.shape[0], self._lo.size
+        if not 0 <= start <= stop <= n:
+            raise ValueError(f"rows [{start}, {stop}) of {n}: out of range")
+        a, b = self._lo, self._hi
+        out = np.empty((stop - start, *a.shape), self.dtype)
+        for s in range(start, stop, self._block):
+            m = min(self._block, stop - s)
+            bits = np.random.PCG64(self._seed)
+            bits.advance(self._offset + s * size)
+            u = np.random.Generator(bits).random((m, *a.shape))
+            out[s - start : s - start + m] = (a + (b - a) * u).astype(self.dtype)
+        return out
+
+    def take(self, indices) -> np.ndarray:
+        """The rows ``indices`` (an integer array of any shape, negatives from the end)."""
+        idx = np.asarray(indices)
+        n = self.shape[0]
+        if idx.dtype == bool:
+            if idx.shape != (n,):
+                raise IndexError(f"a boolean mask needs shape ({n},), got {idx.shape}")
+            idx = np.flatnonzero(idx)
+        if idx.size and not np.issubdtype(idx.dtype, np.integer):
+            raise IndexError(f"indices must be integers, got {idx.dtype}")
+        flat = idx.astype(np.int64).ravel()
+        flat = np.where(flat < 0, flat + n, flat)
+        if flat.size and (flat.min() < 0 or flat.max() >= n):
+            raise IndexError(f"indices out of range for {n} rows")
+        out = np.empty((flat.size, *self._lo.shape), self.dtype)
+        order = np.argsort(flat, kind="stable")
+        ranked = flat[order]
+        # one draw per block of the stream touched: rows from its first to its last index
+        cuts = np.flatnonzero(np.diff(ranked // self._block)) + 1
+        for group in np.split(np.arange(flat.size), cuts):
+            if group.size:
+                first, last = int(ranked[group[0]]), int(ranked[group[-1]])
+                out[order[group]] = self.rows(first, last + 1)[ranked[group] - first]
+        return out.reshape(idx.shape + self._lo.shape)
+
+    def __getitem__(self, key):
+        if isinstance(key, slice):
+            start, stop, step = key.indices(self.shape[0])
+            if step == 1:
+                return self.rows(start, max(start, stop))
+            return self.take(np.arange(start, stop, step))
+        if isinstance(key, (int, np.integer)):
+            i = int(key) + (self.shape[0] if key < 0 else 0)
+            if not 0 <= i < self.shape[0]:
+                raise IndexError(f"row {key} out of range for {self.shape[0]} rows")
+            return self.rows(i, i + 1)[0]
+        if isinstance(key, list) or hasattr(key, "__array__"):
+            return self.take(key)
+        raise TypeError(
+            "a SampleColumn is indexed by an integer, a slice, or an integer or boolean "
+            f"array, got {type(key).__name__}"
+        )
+
+    def __array__(self, dtype=None, copy=None):
+        whole = self.rows(0, self.shape[0])
+        return whole if dtype is None else whole.astype(dtype)
 
 
 #: Bytes per design of the objectives (:class:`ojax.CrawlObjectives`: five float32 values
@@ -195,22 +308,27 @@ OBJECTIVE_BYTES = 5 * 4 + 5 * 1
 DESIGN_BYTES = sum(np.asarray(x).nbytes for x in jax.tree_util.tree_leaves(SWEEP_LO))
 
 
+#: Bytes per design of the Pareto front's work arrays at their peak (:func:`ojax.pareto_mask`:
+#: float64 copies of the two objectives and up to six index or value arrays of 8 bytes).
+PARETO_BYTES = 2 * 8 + 6 * 8
+
+
 def sweep_footprint(n_designs: int) -> tuple[int, int]:
     """Estimated (disk, host memory) bytes of a sweep of ``n_designs`` and its result files.
 
     Disk: the chunk store (objectives) and ``crawl_sweep.npz`` (designs, objectives,
-    Pareto mask). Memory: the batch of designs, the outputs per chunk and concatenated,
-    and the index arrays of the best-design table.
+    Pareto mask). Memory: the objectives, the Pareto mask and the Pareto front's work
+    arrays; the designs are drawn chunk by chunk and never held whole.
     """
     n = int(n_designs)
     disk = n * (DESIGN_BYTES + 2 * OBJECTIVE_BYTES + 1)
-    memory = n * (DESIGN_BYTES + 2 * OBJECTIVE_BYTES + 1 + 24)
+    memory = n * (OBJECTIVE_BYTES + 1 + PARETO_BYTES)
     return disk, memory
 
 
 def design_row(designs: CrawlDesign, i: int) -> dict:
-    """Design ``i`` of a batch as a dict of floats (SI)."""
-    return {f: float(np.asarray(getattr(designs, f))[i]) for f in FIELDS}
+    """Design ``i`` of a batch (arrays or :class:`SampleColumn`) as a dict of floats (SI)."""
+    return {f: float(getattr(designs, f)[i]) for f in FIELDS}
 
 
 def best_designs(result: CrawlSweep, k: int = 10) -> list[dict]:
@@ -234,7 +352,33 @@ def best_designs(result: CrawlSweep, k: int = 10) -> list[dict]:
     return rows
 
 
-def friction_finding(result: CrawlSweep, top_fraction: float = 0.01) -> dict:
+#: The friction fields of :func:`friction_finding`, in the order of :func:`_friction_sums`.
+_MU = ("mu_sole_f", "mu_toe_f", "mu_sole_r", "mu_toe_r")
+_FRICTION_KEYS = (
+    "frac_sole_f_gt_toe_r", "frac_sole_r_gt_toe_f", "frac_both_cross", "frac_sole_f_gt_toe_f",
+    "frac_sole_r_gt_toe_r", "mean_sole_minus_toe_f", "mean_sole_minus_toe_r",
+)  # fmt: skip
+
+
+def _friction_sums(sf, tf, sr, tr) -> np.ndarray:
+    """The counts and sums behind :data:`_FRICTION_KEYS` over some designs (float64)."""
+    return np.array(
+        [
+            np.count_nonzero(sf > tr),
+            np.count_nonzero(sr > tf),
+            np.count_nonzero((sf > tr) & (sr > tf)),
+            np.count_nonzero(sf > tf),
+            np.count_nonzero(sr > tr),
+            np.sum(sf - tf, dtype=np.float64),
+            np.sum(sr - tr, dtype=np.float64),
+        ],
+        np.float64,
+    )
+
+
+def friction_finding(
+    result: CrawlSweep, top_fraction: float = 0.01, *, block: int = 1 << 20
+) -> dict:
     """Does the sweep say that soles need more friction than toes?
 
     Among the feasible designs with the top ``top_fraction`` of stride, the fraction
@@ -242,6 +386,12 @@ def friction_finding(result: CrawlSweep, top_fraction: float = 0.01) -> dict:
     in each phase: front sole vs rear toe in phase 0, rear sole vs front toe in phase 1),
     and whose soles beat their own toe (the paper's statement), versus the same
     fractions over all feasible designs (the uniform prior gives ~0.5).
+
+    Arguments:
+        result: the sweep (its designs as arrays or :class:`SampleColumn`).
+        top_fraction: the share of the feasible designs that counts as the top.
+        block: designs read at a time for the fractions over all feasible designs (the
+            friction columns are never held whole).
 
     Returns:
         dict of fractions and the mean sole - toe differences.
@@ -253,21 +403,18 @@ def friction_finding(result: CrawlSweep, top_fraction: float = 0.01) -> dict:
         return {"n_top": 0}
     k = max(1, int(round(top_fraction * feas.size)))
     top = feas[np.argsort(-obj.stride[feas])[:k]]
+    top_sums = _friction_sums(*(np.asarray(getattr(d, f)[top]) for f in _MU))
+    all_sums = np.zeros(len(_FRICTION_KEYS))
+    feasible = np.asarray(obj.feasible, bool)
+    for s in range(0, feasible.size, block):
+        m = feasible[s : s + block]
+        if m.any():
+            all_sums += _friction_sums(*(np.asarray(getattr(d, f)[s : s + m.size])[m] for f in _MU))
 
-    def stats(ix):
-        sf, tf = np.asarray(d.mu_sole_f)[ix], np.asarray(d.mu_toe_f)[ix]
-        sr, tr = np.asarray(d.mu_sole_r)[ix], np.asarray(d.mu_toe_r)[ix]
-        return {
-            "frac_sole_f_gt_toe_r": float(np.mean(sf > tr)),
-            "frac_sole_r_gt_toe_f": float(np.mean(sr > tf)),
-            "frac_both_cross": float(np.mean((sf > tr) & (sr > tf))),
-            "frac_sole_f_gt_toe_f": float(np.mean(sf > tf)),
-            "frac_sole_r_gt_toe_r": float(np.mean(sr > tr)),
-            "mean_sole_minus_toe_f": float(np.mean(sf - tf)),
-            "mean_sole_minus_toe_r": float(np.mean(sr - tr)),
-        }
+    def stats(sums, count):
+        return {key: float(v / count) for key, v in zip(_FRICTION_KEYS, sums, strict=True)}
 
-    return {"n_top": int(k), "top": stats(top), "all_feasible": stats(feas)}
+    return {"n_top": int(k), "top": stats(top_sums, k), "all_feasible": stats(all_sums, feas.size)}
 
 
 def as_numpy(tree):

@@ -1,4 +1,4 @@
-"""Resumable, crash-safe storage of a sweep's chunks, and the one atomic writer of ojax.
+"""Resumable, crash-safe storage of a sweep's chunks.
 
 A :class:`ChunkStore` is a folder keyed by the sweep's configuration: ``manifest.json``
 (the configuration, its hash and the chunk count) and one ``chunk_XXXXXX.npz`` per
@@ -13,40 +13,40 @@ link of a whole temporary file), so of two configurations that open one new fold
 the same time exactly one is accepted; a folder of another configuration is refused with
 a ValueError that names the settings that differ.
 
-Every file is written to a unique temporary name, flushed to disk and renamed
-(``os.replace`` is atomic on POSIX), so an interrupted write (Ctrl-C, SIGKILL, power
-loss) leaves the old file or the whole new one; temporary files left by a killed writer
-are removed when a store opens its folder (:func:`remove_stale_temps`).
-:func:`atomic_write` and its wrappers :func:`save_npz_atomic`, :func:`save_json_atomic`
-and :func:`save_text_atomic` (figures: :func:`ojax.viz.common.save_figure`) write every
-output file of ojax.
+Every file is written by the atomic writer (:mod:`ojax.sweep.atomic`, whose functions are
+importable from here too): an interrupted write leaves the old file or the whole new one,
+and the temporary files of killed writers are removed when a store opens its folder.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
-import secrets
-import socket
 import time
 import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import IO
 
 import numpy as np
+
+# the one atomic writer, importable from here as it always was
+from ojax.sweep.atomic import FILE_MODE as FILE_MODE
+from ojax.sweep.atomic import _unlink
+from ojax.sweep.atomic import atomic_write as atomic_write
+from ojax.sweep.atomic import create_exclusive as create_exclusive
+from ojax.sweep.atomic import remove_stale_temps as remove_stale_temps
+from ojax.sweep.atomic import save_json_atomic as save_json_atomic
+from ojax.sweep.atomic import save_npz_atomic as save_npz_atomic
+from ojax.sweep.atomic import save_text_atomic as save_text_atomic
 
 MANIFEST = "manifest.json"
 #: Schema tag stored in every chunk; chunks of another tag are recomputed.
 CHUNK_SCHEMA = "ojax.sweep.chunk/2"
 _META = ("__schema__", "__config__", "__index__", "__inputs__", "__digest__")
 _CHUNK_RE = re.compile(r"chunk_\d{6}\.npz")
-
-#: Permissions of every written file before the umask, as ``open(path, "w")`` gives: the
-#: kernel subtracts the umask (and applies default ACLs) exactly as for an ordinary file.
-FILE_MODE = 0o666
+#: How a refused folder is resolved, in the words of the API and of the console script.
+_AFRESH = "use another output folder, or overwrite=True / --overwrite to start afresh"
 
 
 class ChunkWarning(UserWarning):
@@ -67,200 +67,6 @@ def digest_arrays(arrays: Mapping) -> str:
         h.update(f"{k}\0{a.dtype.str}\0{a.shape}\0".encode())
         h.update(a.tobytes())
     return h.hexdigest()
-
-
-# --- the atomic writer -------------------------------------------------------------------
-
-_HOST = hashlib.sha256(socket.gethostname().encode()).hexdigest()[:6]
-_TEMP_RE = re.compile(r"^\.(?P<name>.+)\.(?P<host>[0-9a-f]{6})-(?P<pid>\d+)-[0-9a-f]{16}\.tmp$")
-
-
-def _open_temp(folder: Path, name: str) -> tuple[int, Path]:
-    """A new, unique temporary file ``.{name}.<host>-<pid>-<random>.tmp`` in ``folder``.
-
-    Returns ``(fd, path)``. Like :func:`tempfile.mkstemp` (``O_EXCL``, so two writers never
-    share one), but created with :data:`FILE_MODE` less the umask, as an ordinary file;
-    the host tag and process id let :func:`remove_stale_temps` tell a live writer's file
-    from a dead one's.
-    """
-    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
-    for _ in range(100):  # bounded: a collision of 64 random bits is vanishingly rare
-        tmp = folder / f".{name}.{_HOST}-{os.getpid()}-{secrets.token_hex(8)}.tmp"
-        try:
-            return os.open(tmp, flags, FILE_MODE), tmp
-        except FileExistsError:
-            continue
-    raise FileExistsError(f"no unique temporary name for {name} in {folder}")
-
-
-def _unlink(path: Path) -> None:
-    try:
-        os.unlink(path)
-    except FileNotFoundError:
-        pass
-
-
-def _pid_alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:  # e.g. PermissionError: the process exists
-        return True
-    return True
-
-
-def remove_stale_temps(folder, pattern: str = ".*.tmp") -> list[Path]:
-    """Remove temporary files of :func:`atomic_write` whose writer is gone.
-
-    A file in ``folder`` matching ``pattern`` (a glob) is stale when its name carries no
-    writer (not the writer's format) or names a process of this host that no longer runs;
-    a live writer's file (this process included) and another host's are kept.
-
-    Arguments:
-        folder: the folder to clean (absent: nothing to do).
-        pattern: glob of the candidates, e.g. ``".chunk_*.tmp"``.
-
-    Returns:
-        The removed paths.
-    """
-    folder = Path(folder)
-    if not folder.is_dir():
-        return []
-    removed = []
-    for p in folder.glob(pattern):
-        m = _TEMP_RE.match(p.name)
-        if m and (m["host"] != _HOST or _pid_alive(int(m["pid"]))):
-            continue
-        try:
-            if p.is_file():
-                os.unlink(p)
-                removed.append(p)
-        except FileNotFoundError:
-            pass
-    return removed
-
-
-def atomic_write(path, write: Callable[[IO], object], mode: str = "wb") -> Path:
-    """Write ``path`` atomically: ``write(f)`` fills a temporary file, which then replaces it.
-
-    The temporary file is unique (``.{name}.<host>-<pid>-<random>.tmp`` in the target
-    folder, so the rename never crosses file systems and concurrent writers never collide),
-    flushed and fsynced before ``os.replace`` (atomic on POSIX), and removed if anything
-    fails, the old file then left intact. Readers see the old file or the whole new one,
-    never a part. The file gets the permissions an ordinary ``open()`` gives (0666 less
-    the umask) whatever its kind. This is the one writer of ojax's output files; the
-    ``save_*_atomic`` functions and :func:`ojax.viz.common.save_figure` are thin wrappers.
-
-    Arguments:
-        path: the file to write (its folder is created).
-        write: called once with the open temporary file object.
-        mode: ``"wb"`` (bytes) or ``"w"`` (text, UTF-8).
-
-    Returns:
-        ``path`` as a :class:`~pathlib.Path`.
-
-    Example:
-        >>> import tempfile, pathlib
-        >>> p = atomic_write(pathlib.Path(tempfile.mkdtemp()) / "a.txt", lambda f: f.write("hi"), "w")
-        >>> p.read_text()
-        'hi'
-    """
-    if mode not in ("wb", "w"):
-        raise ValueError(f"mode must be 'wb' or 'w', got {mode!r}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = _open_temp(path.parent, path.name)
-    try:
-        kw = {} if mode == "wb" else {"encoding": "utf-8", "newline": ""}
-        with os.fdopen(fd, mode, **kw) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        _unlink(tmp)
-        raise
-    _fsync_folder(path.parent)
-    return path
-
-
-def _fsync_folder(folder: Path) -> None:
-    """Make the rename durable (POSIX); a no-op where folders cannot be opened."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def create_exclusive(path, data: bytes) -> bool:
-    """Create ``path`` holding ``data`` unless it exists; True if this call created it.
-
-    The file appears whole or not at all: ``data`` goes to a unique temporary file that
-    is then hard-linked to ``path`` (``os.link`` fails if ``path`` exists, so of several
-    concurrent callers exactly one creates it). Where the file system has no hard links,
-    ``path`` is created with ``O_EXCL`` and written in place.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = _open_temp(path.parent, path.name)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        try:
-            os.link(tmp, path)
-            created = True
-        except FileExistsError:
-            created = False
-        except OSError:  # no hard links here: exclusive create, then write
-            try:
-                fd2 = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, FILE_MODE)
-            except FileExistsError:
-                created = False
-            else:
-                with os.fdopen(fd2, "wb") as f:
-                    f.write(data)
-                    f.flush()
-                    os.fsync(f.fileno())
-                created = True
-    finally:
-        _unlink(tmp)
-    _fsync_folder(path.parent)
-    return created
-
-
-def save_npz_atomic(path, arrays: Mapping | None = None, /, **named) -> Path:
-    """``np.savez`` of ``arrays`` (a dict) and/or ``named`` arrays to ``path``, atomically.
-
-    Example:
-        >>> import tempfile, pathlib, numpy as np
-        >>> p = save_npz_atomic(pathlib.Path(tempfile.mkdtemp()) / "x.npz", {"a": np.arange(2)})
-        >>> np.load(p)["a"].tolist()
-        [0, 1]
-    """
-    payload = {**(arrays or {}), **named}
-    return atomic_write(path, lambda f: np.savez(f, **payload))
-
-
-def save_text_atomic(path, text: str) -> Path:
-    """Text (UTF-8) to ``path``, atomically (:func:`atomic_write`)."""
-    data = text.encode()
-    return atomic_write(path, lambda f: f.write(data))
-
-
-def save_json_atomic(path, obj) -> Path:
-    """JSON (indented, sorted keys; NumPy scalars as floats) to ``path``, atomically."""
-    return save_text_atomic(path, json.dumps(obj, indent=2, sort_keys=True, default=float))
 
 
 # --- the chunk store ---------------------------------------------------------------------
@@ -338,8 +144,7 @@ class ChunkStore:
             diff.append(f"n_chunks: {old.get('n_chunks')} in the folder, {self.n_chunks} now")
         what = "; ".join(diff) or f"hash {old.get('hash')} in the folder, {self.hash} now"
         raise ValueError(
-            f"out folder {self.root} holds a sweep of another configuration ({what}): "
-            "use another --out, or overwrite to start afresh"
+            f"out folder {self.root} holds a sweep of another configuration ({what}): {_AFRESH}"
         )
 
     def _read_manifest(self, man: Path) -> dict:
@@ -356,7 +161,7 @@ class ChunkStore:
                 time.sleep(0.02)
         raise ValueError(
             f"out folder {self.root}: {MANIFEST} is unreadable ({err}); delete it (every "
-            "chunk carries its own configuration hash) or overwrite to start afresh"
+            f"chunk carries its own configuration hash), {_AFRESH}"
         )
 
     def clear(self) -> None:
@@ -378,8 +183,8 @@ class ChunkStore:
         }
 
     def load(
-        self, i: int, expect: Mapping | None = None, *, inputs: str | None = None,
-        finite: bool = False,
+        self, i: int, expect: Mapping | None = None, *,
+        inputs: str | Callable[[], str] | None = None, finite: bool = False,
     ) -> dict | None:  # fmt: skip
         """Arrays of chunk ``i`` if it is there and passes every check, else None.
 
@@ -395,7 +200,10 @@ class ChunkStore:
                 ``jax.ShapeDtypeStruct``) of every array the chunk must hold; None skips
                 this check.
             inputs: :func:`digest_arrays` of the chunk's input designs, as given to
-                :meth:`save`; None skips this check.
+                :meth:`save`, or a function of no arguments returning it, called only when
+                the file is there with this store's tags (so a sweep fetches a chunk's
+                designs only to check a chunk that may be used; what it raises propagates);
+                None skips this check.
             finite: the sweep's float outputs are finite by contract.
 
         Returns:
@@ -409,10 +217,13 @@ class ChunkStore:
         except Exception as e:  # noqa: BLE001 - any failure to read is a corrupt chunk
             reason = f"is unreadable ({type(e).__name__}: {e})"
         else:
-            try:
-                reason = self._check(i, arrays, expect, inputs, finite)
-            except Exception as e:  # noqa: BLE001 - tags of the wrong type or shape
-                reason = f"has malformed tags ({type(e).__name__}: {e})"
+            reason = self._guarded(self._check_tags, i, arrays)
+            if reason is None and inputs is not None:
+                digest = inputs() if callable(inputs) else inputs
+                if str(arrays["__inputs__"][()]) != digest:
+                    reason = "was computed from other input designs"
+            if reason is None:
+                reason = self._guarded(self._check_data, arrays, expect, finite)
             if reason is None:
                 return {k: v for k, v in arrays.items() if k not in _META}
         warnings.warn(f"chunk file {p} {reason}: recomputing it", ChunkWarning, stacklevel=2)
@@ -426,8 +237,16 @@ class ChunkStore:
         with z:
             return {k: z[k] for k in z.files}
 
-    def _check(self, i, arrays, expect, inputs, finite) -> str | None:
-        """Why chunk ``i``'s arrays may not be used, or None."""
+    @staticmethod
+    def _guarded(check, *args) -> str | None:
+        """``check(*args)``, or the reason a chunk whose tags break the check is unusable."""
+        try:
+            return check(*args)
+        except Exception as e:  # noqa: BLE001 - tags of the wrong type or shape
+            return f"has malformed tags ({type(e).__name__}: {e})"
+
+    def _check_tags(self, i, arrays) -> str | None:
+        """Why chunk ``i``'s arrays are not this store's chunk ``i`` (tags), or None."""
         if any(k not in arrays for k in _META):
             return "carries no chunk tags (written by other code)"
         meta = {k: arrays[k][()] for k in _META}
@@ -437,8 +256,10 @@ class ChunkStore:
             return f"belongs to configuration {meta['__config__']}, not {self.hash}"
         if int(meta["__index__"]) != i:
             return f"holds chunk {int(meta['__index__'])}, not chunk {i}"
-        if inputs is not None and str(meta["__inputs__"]) != inputs:
-            return "was computed from other input designs"
+        return None
+
+    def _check_data(self, arrays, expect, finite) -> str | None:
+        """Why a chunk's data may not be used (keys, dtypes, shapes, digest, finite), or None."""
         data = {k: v for k, v in arrays.items() if k not in _META}
         if expect is not None:
             missing = sorted(set(expect) - set(data))
@@ -451,7 +272,7 @@ class ChunkStore:
                 if got != want:
                     return f"has {k!r} of {got[0]} {got[1]}, expected {want[0]} {want[1]}"
         payload = {**{k: arrays[k] for k in _META if k != "__digest__"}, **data}
-        if str(meta["__digest__"]) != digest_arrays(payload):
+        if str(arrays["__digest__"][()]) != digest_arrays(payload):
             return "does not match its content digest"
         if finite:
             for k, v in data.items():

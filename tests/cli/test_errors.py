@@ -187,17 +187,24 @@ def test_errors_inside_a_run_are_one_line(tmp_path, capsys, monkeypatch):
     assert rc == 130 and err.strip() == "ojax workspace: interrupted"
 
 
-def test_a_refused_sweep_folder_names_the_settings_and_suggests_overwrite(tmp_path, capsys):
+@pytest.mark.parametrize("model", ["crawl", "arm"])
+def test_a_refused_sweep_folder_names_the_settings_and_suggests_overwrite(tmp_path, capsys, model):
     from ojax.sweep.store import ChunkStore
 
     ChunkStore(tmp_path / "chunks", {"n_designs": 8, "seed": 99}, n_chunks=1)
-    argv = ["sweep", "crawl", "--n-designs", "8", "--refine-k", "0", "--no-progress"]
+    argv = ["sweep", model, "--n-designs", "8", "--no-progress"]
+    argv += ["--refine-k", "0"] if model == "crawl" else ["--contact-check", "0"]
     rc, out, err = _run(argv + ["--out", tmp_path], capsys)
-    assert rc == 2 and "Traceback" not in err and out == ""
-    last = err.strip().splitlines()[-1]
-    assert last.startswith("ojax sweep crawl: error: ") and "seed: 99 in the folder" in last
-    assert "--overwrite" in last
+    # one line: the folder is refused before the note of the work ahead
+    _one_line_error(rc, err, f"sweep {model}", "seed: 99 in the folder", "--overwrite")
+    assert out == ""
     assert json.loads((tmp_path / "chunks" / "manifest.json").read_text())["config"]["seed"] == 99
+    if model == "crawl":  # --overwrite takes the folder over, through the chunk store
+        rc, _, err = _run(argv + ["--top-k", "1", "--out", tmp_path, "--overwrite"], capsys)
+        assert rc == 0, err
+        assert err.startswith("ojax sweep crawl: sweeping 8 designs"), err
+        manifest = json.loads((tmp_path / "chunks" / "manifest.json").read_text())
+        assert manifest["config"]["seed"] == 0
 
 
 def test_console_script_exit_status_and_one_line(tmp_path):

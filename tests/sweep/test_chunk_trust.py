@@ -201,6 +201,9 @@ def test_another_configuration_is_refused_naming_the_settings_that_differ(tmp_pa
     assert str(tmp_path) in msg and "another configuration" in msg
     assert "seed: 0 in the folder, 7 now" in msg and "extra: " in msg
     assert "model" not in msg  # equal settings are not listed
+    assert msg.endswith(
+        "use another output folder, or overwrite=True / --overwrite to start afresh"
+    )
     with pytest.raises(ValueError, match=r"n_chunks: 5 in the folder, 6 now"):
         ChunkStore(tmp_path, CFG, N_CHUNKS + 1)
     (tmp_path / "manifest.json").write_text("{not json")

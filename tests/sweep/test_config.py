@@ -44,6 +44,14 @@ def test_crawl_config_run_and_resume(tmp_path):
     z = np.load(out / "crawl_sweep.npz")
     assert z["design_L"].shape == (3000,)
     assert z["design_L"].min() >= 0.04 and z["design_L"].max() <= 0.08
+    # the designs written by rows are the sample of the box, bit for bit
+    from ojax.crawl.sweep import SWEEP_HI, SWEEP_LO
+    from ojax.sweep import uniform_batch
+
+    lo, hi = SWEEP_LO.replace(L=np.float32(0.04)), SWEEP_HI.replace(L=np.float32(0.08))
+    ref = uniform_batch(lo, hi, 3000, seed=0)
+    for f in ("L", "h_f", "mu_sole_r"):
+        assert z[f"design_{f}"].tobytes() == getattr(ref, f).tobytes(), f
     chunks = sorted((out / "chunks").glob("chunk_*.npz"))
     assert len(chunks) == 3
     stamps = [c.stat().st_mtime_ns for c in chunks]

@@ -91,8 +91,10 @@ def test_force_sign_and_the_paper_limit():
 @pytest.mark.parametrize("seed", [0, 1])
 def test_cycle_metrics_against_numpy_reference(seed):
     coef = seed_coef(seed)
-    met = ojax.cycle_metrics(jnp.asarray(coef), D64, F64, 1.0, 256)
-    J, paper = numpy_cycle_impulse(coef, D64, F64, 1.0)
+    # both quadratures converge as 1/m^2: 1024 samples against 16000 agree to ~1e-5 relative
+    # (the net impulse is a small difference of thrust and drag, so 256 samples are not enough)
+    met = ojax.cycle_metrics(jnp.asarray(coef), D64, F64, 1.0, 1024)
+    J, paper = numpy_cycle_impulse(coef, D64, F64, 1.0, n=16000)
     np.testing.assert_allclose(met.impulse, J, rtol=1e-4, atol=1e-9)
     np.testing.assert_allclose(met.paper_net, paper, rtol=1e-3, atol=1e-10)
     np.testing.assert_allclose(met.impulse, met.thrust_impulse - met.drag_impulse, rtol=1e-12)
