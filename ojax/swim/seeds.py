@@ -5,8 +5,9 @@ the closed joint path of an A* gait plan, and a deterministic seed loop through 
 endpoints. Below both :mod:`ojax.swim.trajopt` and :mod:`ojax.swim.compare`.
 
 x and y are those of the arm base frame of Eq. 21 (:func:`ojax.workspace`): +y is the
-swimming direction; on the robot (:func:`ojax.robot_mjcf`) x points up and z sideways out
-of the body, so the largest x is the highest paddle point (MODEL.md, "The workspace grid").
+swimming direction; on the robot (:func:`ojax.robot_mjcf`) z points up along tower 1 and x
+sideways out of the body, so the largest x is the paddle position that spreads out
+furthest, as the paper puts it (MODEL.md, "The workspace grid").
 """
 
 from __future__ import annotations

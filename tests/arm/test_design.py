@@ -149,34 +149,64 @@ def test_defaults_per_n_in_float32_and_under_transformations():
 def test_arm_mount_and_the_in_sweep_start():
     """Where the arm base frame sits (C MuJoCo) and what the planner's "max x" selects.
 
-    The first joint sits 10 mm above the torso's underside. In ojax's mount x_arm is world
-    up and z_arm lateral (outward), so the in-sweep start (largest x) is the highest
-    paddle point; the largest lateral spread is the fabricated state q = 0 (MODEL.md,
-    "The workspace grid": the paper's "spreads out the furthest" fits x lateral).
+    Tower 1 stands upright (z_arm up), y_arm points forward and x_arm laterally outward on
+    both sides (the left arm is the mirror image of the right one); the first joint sits
+    10 mm above the torso's underside. So the in-sweep start, the grid node of largest x,
+    is the node whose paddle spreads out furthest sideways from the body's midplane, on
+    both arms (the paper: "the point in the workspace that spreads out the furthest, with
+    the maximum x value"); reference: C MuJoCo's paddle sites at every grid node.
     """
     mujoco = pytest.importorskip("mujoco")
-    from ojax.mjx.mjcf import BODY_RADIUS
+    from ojax.mjx.arm_mjcf import arm_base_axes
+    from ojax.mjx.mjcf import BODY_RADIUS, slide_exact
 
     arm = ojax.ArmDesign.create(jnp.float64)
     m = mujoco.MjModel.from_xml_string(ojax.robot_mjcf(arm, mode="full"))
     data = mujoco.MjData(m)
     mujoco.mj_kinematics(m, data)
-    base, torso = m.body("arm_base_L").id, m.body("torso").id
-    R = data.xmat[base].reshape(3, 3)
-    np.testing.assert_allclose(R[:, 0], [0, 0, 1], atol=1e-12)  # x_arm: up
-    np.testing.assert_allclose(R[:, 1], [1, 0, 0], atol=1e-12)  # y_arm: forward (swimming)
-    np.testing.assert_allclose(R[:, 2], [0, 1, 0], atol=1e-12)  # z_arm: left, outward
+    torso = m.body("torso").id
+    np.testing.assert_allclose(data.xmat[torso].reshape(3, 3), np.eye(3), atol=1e-12)
     underside = data.xpos[torso][2] - BODY_RADIUS
-    assert data.xpos[base][2] - underside == pytest.approx(0.010, abs=1e-12)
+    S = np.diag([1.0, -1.0, 1.0])  # the left arm's frame is the right one's mirror image
+    for side, out in (("R", -1.0), ("L", 1.0)):
+        base = m.body(f"arm_base_{side}").id
+        R = data.xmat[base].reshape(3, 3)
+        axes = R if side == "R" else R @ S  # columns x, y, z of the arm frame
+        np.testing.assert_allclose(axes[:, 0], [0, out, 0], atol=1e-12)  # x: outward
+        np.testing.assert_allclose(axes[:, 1], [1, 0, 0], atol=1e-12)  # y: forward
+        np.testing.assert_allclose(axes[:, 2], [0, 0, 1], atol=1e-12)  # z: up
+        np.testing.assert_allclose(arm_base_axes(side), axes, atol=1e-12)
+        assert data.xpos[base][2] - underside == pytest.approx(0.010, abs=1e-12)
+        # tower 1 (radius a/2) stands against the torso's side
+        lateral = out * (data.xpos[base][1] - data.xpos[torso][1])
+        assert lateral == pytest.approx(BODY_RADIUS + 0.5 * float(arm.a), abs=1e-12)
 
     n = 6
     ws = ojax.workspace(arm, n)
-    p = data.xpos[base] + np.asarray(ws.position) @ R.T  # paddle positions in the world
+    Q = np.asarray(ws.q)
+    site = {s: m.site(f"paddle_{s}").id for s in "LR"}
+    spread = {s: np.empty(n**3) for s in "LR"}  # paddle distance from the midplane (m)
+    height, ahead = np.empty(n**3), np.empty(n**3)  # left paddle from the first joint (m)
+    joint = data.xpos[m.body("arm_base_L").id].copy()
+    for k, q in enumerate(Q):
+        for s in "LR":
+            for i in range(3):
+                data.qpos[m.jnt_qposadr[m.joint(f"q{i}_{s}").id]] = q[i]
+                data.qpos[m.jnt_qposadr[m.joint(f"s{i}_{s}").id]] = slide_exact(q[i], arm)
+        mujoco.mj_kinematics(m, data)
+        for s, out in (("R", -1.0), ("L", 1.0)):
+            spread[s][k] = out * (data.site_xpos[site[s]][1] - data.xpos[torso][1])
+        height[k] = data.site_xpos[site["L"]][2] - joint[2]
+        ahead[k] = data.site_xpos[site["L"]][0] - joint[0]
+    np.testing.assert_allclose(spread["L"], spread["R"], atol=1e-12)  # mirror images
+    pos = np.asarray(ws.position)
+    np.testing.assert_allclose(spread["L"], BODY_RADIUS + 0.5 * float(arm.a) + pos[:, 0], atol=1e-9)
+    np.testing.assert_allclose(ahead, pos[:, 1], atol=1e-9)  # Eq. 21's y: forward
+    np.testing.assert_allclose(height, pos[:, 2], atol=1e-9)  # Eq. 21's z: up
     q_start, _ = ojax.stroke_endpoints(arm, n)
-    i_start = int(np.argmax(np.asarray(ws.position)[:, 0]))
-    np.testing.assert_array_equal(q_start, np.asarray(ws.q)[i_start])
-    assert i_start == int(np.argmax(p[:, 2]))  # the highest paddle point
-    lateral = p[:, 1] - data.xpos[torso][1]  # distance from the body's axis, sideways
-    i_wide = int(np.argmax(lateral))
-    np.testing.assert_array_equal(np.asarray(ws.q)[i_wide], 0.0)
-    assert lateral[i_start] < lateral[i_wide] - 0.01
+    i_wide = int(np.argmax(spread["L"]))
+    np.testing.assert_array_equal(q_start, Q[i_wide])  # the start spreads out furthest
+    assert np.sum(spread["L"] > spread["L"][i_wide] - 1e-9) == 1  # and uniquely so
+    np.testing.assert_allclose(q_start, [float(arm.q_max[0]), 0.0, float(arm.q_max[2])])
+    # the fabricated state q = 0 stands upright: the highest paddle, hardly spread
+    assert int(np.argmax(height)) == 0 and spread["L"][0] < spread["L"][i_wide] - 0.015

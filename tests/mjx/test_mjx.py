@@ -29,18 +29,30 @@ from ojax.mjx import (
     swim_rollout,
 )
 from ojax.mjx.crawl_rollout import no_slip_offsets
-from ojax.mjx.mjcf import ARM_GEOMS, ARM_MOVING, BODY_GEOMS, FOOT_GEOMS, LEG_GEOMS, N_SEG
+from ojax.mjx.mjcf import (
+    ARM_GEOMS,
+    ARM_MOVING,
+    BODY_GEOMS,
+    BODY_RADIUS,
+    FOOT_GEOMS,
+    LEG_GEOMS,
+    LINK_RADIUS,
+    N_SEG,
+    PLATE_THICKNESS,
+)
 
 #: MJX (float64) vs C MuJoCo on the same short crawl rollout: torso position (m).
 MJX_VS_C_TOL = 1e-6
 #: MJX vs C MuJoCo signed distance (m) of the pairs MJX computes exactly (all but the
-#: separated paddle-plate pairs, see _c_distances).
+#: paddle-plate pairs that MJX computes by another method, see _c_distances).
 DIST_TOL = 2e-4
 
 ARM = ojax.ArmDesign.create(dtype=np.float64)
 CRAWL = ojax.CrawlDesign()
-#: Short legs (8 mm): the body stands low, so the planned gait's paddle hits the floor.
-#: All contact tests use this one design and <= 64 configurations: one MJX compilation.
+#: Short legs (8 mm): the body stands low, so tower 1's capsule (it slides down as the tower
+#: shortens) comes within the 20 mm margin of the floor and arm-ground gaps are numbers,
+#: not the margin (the upright arms never reach the floor). All contact tests use this one
+#: design and <= 64 configurations: one MJX compilation.
 LOW = CRAWL.replace(h_f=np.float32(0.008), h_r=np.float32(0.008))
 
 
@@ -129,30 +141,35 @@ def test_slide_coupling_fits_eq18():
 @settings(max_examples=15, deadline=None)
 @given(st.lists(st.floats(0.0, 1.2), min_size=3, max_size=3))
 def test_mjcf_paddle_frame_is_eq21(q):
-    """The MJCF chain reproduces Eq. 21; the right arm is the exact mirror image."""
+    """The MJCF chain reproduces Eq. 21 (right arm, whose base frame is right-handed);
+    the left arm is the exact mirror image through the body's midplane."""
     q = np.asarray(q)
     m = _model("full")
     d = mujoco.MjData(m)
     _set_arm(m, d, q)
     mujoco.mj_kinematics(m, d)
-    b, p = m.body("arm_base_L").id, m.body("paddle_L").id
+    b, p = m.body("arm_base_R").id, m.body("paddle_R").id
     Rb, Rp = d.xmat[b].reshape(3, 3), d.xmat[p].reshape(3, 3)
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = Rb.T @ Rp, Rb.T @ (d.xpos[p] - d.xpos[b])
     np.testing.assert_allclose(T, np.asarray(ojax.arm_fk(q, ARM)), atol=1e-8)
-    S = np.diag([1.0, -1.0, 1.0])
-    pr = m.body("paddle_R").id
-    np.testing.assert_allclose(d.xpos[pr], S @ d.xpos[p], atol=1e-12)
-    np.testing.assert_allclose(d.xmat[pr].reshape(3, 3), S @ Rp @ S, atol=1e-12)
+    S = np.diag([1.0, -1.0, 1.0])  # the torso stands at y = 0, unrotated
+    pl = m.body("paddle_L").id
+    np.testing.assert_allclose(d.xpos[pl], S @ d.xpos[p], atol=1e-12)
+    np.testing.assert_allclose(d.xmat[pl].reshape(3, 3), S @ Rp @ S, atol=1e-12)
 
 
 # --------------------------------------------------------------------------- contacts
 def _c_distances(q, margin, exact_only=False):
     """Per-category min signed distance from C MuJoCo's mj_geomDistance (reference).
 
-    ``exact_only`` leaves out the plate pairs that are separated: MJX's box paths report
-    those gaps only approximately (plane-box) or as ``margin`` (GJK); penetrations and
-    every other pair are exact.
+    ``exact_only`` leaves out the plate pairs that MJX computes by another method: a
+    separated plate's gap, approximate in MJX's plane-box path and read as ``margin`` by
+    its GJK path, and a plate's penetration by another arm geom, where MJX's EPA returns
+    the minimum translation and C MuJoCo's box colliders their own contact depth (e.g.
+    -8.7 against -1.0 mm for a link through a plate). Plate-floor penetrations, the
+    collision flags and every other pair are exact. With ``exact_only`` it returns the
+    distances and, per category, whether a left-out pair lies within the margin.
     """
     from ojax.mjx.contact import _category_of
 
@@ -161,35 +178,45 @@ def _c_distances(q, margin, exact_only=False):
     _set_arm(m, d, q)
     mujoco.mj_kinematics(m, d)
     out = np.full(len(CATEGORIES), margin)
+    left_out = np.zeros(len(CATEGORIES), bool)
     for g1, g2 in zip(m.pair_geom1, m.pair_geom2, strict=True):
         c = _category_of(m, int(g1), int(g2))
         if c >= 0:
             dist = mujoco.mj_geomDistance(m, d, int(g1), int(g2), margin, None)
             names = m.geom(int(g1)).name + m.geom(int(g2)).name
-            if exact_only and "plate" in names and dist > 0:
+            if exact_only and "plate" in names and (dist > 0 or "floor" not in names):
+                left_out[c] |= dist < margin
                 continue
             out[c] = min(out[c], dist)
-    return out
+    return (out, left_out) if exact_only else out
 
 
 def _assert_matches_c(D, q, margin):
-    every, exact = _c_distances(q, margin), _c_distances(q, margin, exact_only=True)
+    every = _c_distances(q, margin)
+    exact, left_out = _c_distances(q, margin, exact_only=True)
     np.testing.assert_array_equal(D < 0, every < 0)  # the collision flags agree
-    by_exact = every == exact
-    np.testing.assert_allclose(D[by_exact], every[by_exact], atol=DIST_TOL)
-    assert np.all(D[~by_exact] >= 0) and np.all(D[~by_exact] <= exact[~by_exact] + DIST_TOL)
+    np.testing.assert_allclose(D[~left_out], every[~left_out], atol=DIST_TOL)
+    # where a plate pair is near or in contact: MJX's minimum includes the exact pairs,
+    # and is >= 0 wherever C MuJoCo finds the category separated
+    assert np.all(D[left_out] <= exact[left_out] + DIST_TOL)
+    assert np.all(D[left_out & (every >= 0)] >= 0)
 
 
-def _lowest_paddle_node():
-    """Grid node whose plate reaches lowest, from Eq. 21 alone (NumPy reference)."""
+def _crossing_link_node():
+    """Grid node whose paddle link crosses the body's midplane, from Eq. 21 alone (NumPy).
+
+    x of the arm base frame points laterally outward, the midplane lies at
+    x = -(BODY_RADIUS + a/2). The link (radius LINK_RADIUS) runs from p - L_p z_end to the
+    paddle origin p; where it crosses the midplane the two arms' links (mirror images)
+    share a point, so their capsules overlap by at least 2 LINK_RADIUS.
+    """
     ws = ojax.workspace(ARM, 6)
     T = np.asarray(ojax.arm_fk(np.asarray(ws.q), ARM))
-    half = 0.5 * np.sqrt(float(ARM.plate_area))
-    # left base frame: x_arm is world up; plate corners at +-half along y_end and z_end
-    low = T[:, 0, 3] - half * (np.abs(T[:, 0, 1]) + np.abs(T[:, 0, 2]))
-    z_base = m_z0(LOW)
-    i = int(np.argmin(low))
-    return np.asarray(ws.q)[i], z_base + low[i]
+    tip = BODY_RADIUS + 0.5 * float(ARM.a) + T[:, 0, 3]  # distance from the midplane
+    root = tip - float(ARM.L_p) * T[:, 0, 2]
+    i = int(np.argmax(np.minimum(-tip, root)))  # the clearest crossing
+    assert tip[i] < -1e-3 and root[i] > 1e-3
+    return np.asarray(ws.q)[i]
 
 
 def m_z0(crawl=CRAWL):
@@ -198,21 +225,58 @@ def m_z0(crawl=CRAWL):
 
 def test_contact_check_flags_collision_and_passes_free():
     margin = 0.02
-    q_hit, z_low = _lowest_paddle_node()
-    assert z_low < -0.005  # the plate pierces the floor by Eq. 21 alone
+    q_hit = _crossing_link_node()
     rng = np.random.default_rng(1)
     qs = np.concatenate([np.zeros((1, 3)), q_hit[None], rng.uniform(0, 1.2, (6, 3))])
     r = check_contacts(qs, ARM, LOW, margin=margin)
     D = np.asarray(r.distance)
     assert D.shape == (8, 4)
-    # q = 0: the arms stand clear of everything
-    assert not bool(r.any[0]) and np.all(D[0] > 0.005)
-    # the deliberately colliding configuration: arm-ground flagged, penetration deep enough
-    assert bool(r.colliding[1, CATEGORIES.index("arm_ground")])
-    assert D[1, CATEGORIES.index("arm_ground")] <= z_low + 1e-3
+    # q = 0: the arms stand clear of everything (the paddles 0.6 mm apart, below)
+    assert not bool(r.any[0]) and np.all(D[0] > 0)
+    # the deliberately colliding configuration: arm-arm flagged, penetration deep enough
+    assert bool(r.colliding[1, CATEGORIES.index("arm_arm")])
+    assert D[1, CATEGORIES.index("arm_arm")] <= -2 * LINK_RADIUS + DIST_TOL
+    assert not np.any(np.asarray(r.colliding)[:, CATEGORIES.index("arm_ground")])
     # every distance agrees with C MuJoCo's mj_geomDistance
     for k in range(qs.shape[0]):
         _assert_matches_c(D[k], qs[k], margin)
+
+
+def test_arms_clear_the_body_at_rest():
+    """At q = 0 no arm geom touches the body, the legs, the floor or the other arm.
+
+    C MuJoCo's mj_geomDistance over every arm geom, tower 1 included, against NumPy:
+    tower 1 (radius a/2) stands against the torso's side, its axis w = BODY_RADIUS + a/2
+    from the midplane and its capsule's axis starting a/4 above the first joint (at the
+    torso's axis height), so it clears the torso by hypot(w, a/4) - w; the upright
+    paddles face each other across the midplane, 2 delta apart, delta being the plate's
+    smallest distance from the midplane by Eq. 21 (mirror-image convex bodies).
+    """
+    m = _model("full")
+    d = mujoco.MjData(m)
+    _set_arm(m, d, np.zeros(3))
+    mujoco.mj_kinematics(m, d)
+
+    def dist(g1, g2):
+        return mujoco.mj_geomDistance(m, d, m.geom(g1).id, m.geom(g2).id, 0.05, None)
+
+    for s in "LR":
+        for ga in ARM_GEOMS:
+            for gb in (*BODY_GEOMS, *LEG_GEOMS, "floor"):
+                assert dist(f"{ga}_{s}", gb) > 0, (ga, s, gb)
+    for ga in ARM_GEOMS:
+        for gb in ARM_GEOMS:
+            assert dist(f"{ga}_L", f"{gb}_R") > 0, (ga, gb)
+    a = float(ARM.a)
+    w = BODY_RADIUS + 0.5 * a
+    for s in "LR":
+        assert dist(f"t0_{s}", "torso") == pytest.approx(np.hypot(w, 0.25 * a) - w, abs=1e-9)
+    T = np.asarray(ojax.arm_fk(np.zeros(3), ARM))
+    side = np.sqrt(float(ARM.plate_area))
+    half = np.array([0.5 * PLATE_THICKNESS, 0.5 * side, 0.5 * side])  # along x, y, z_end
+    delta = w + T[0, 3] - np.abs(T[0, :3]) @ half
+    assert 0 < delta < 1e-3
+    assert dist("plate_L", "plate_R") == pytest.approx(2 * delta, abs=1e-6)
 
 
 def test_contact_node_mask_matches_reference():
@@ -228,7 +292,8 @@ def test_contact_node_mask_matches_reference():
 
 
 def test_plan_gait_avoid_contacts():
-    """The plain A* gait of the low robot hits the floor; avoid_contacts plans around it."""
+    """The plain A* gait (n = 4) crosses the other arm: mid in-sweep it turns tower 2
+    backwards (q_0 = 0) while tower 3 tilts over the body. avoid_contacts plans around it."""
     plain = ojax.plan_gait(ARM, n=4)
     q = np.asarray(plain.cycle.q)[: int(plain.cycle.length)]
     assert bool(check_contacts(q, ARM, LOW).any.any())

@@ -152,6 +152,9 @@ def test_strokes_and_cycle_are_consistent(plan4):
 def test_stroke_endpoints_and_the_paper_s_stroke(plan4):
     """The paper's start (largest x) and end (least y); the drag stroke's two ends.
 
+    On the robot the largest x is the paddle position that spreads out furthest from the
+    body (C MuJoCo, ``tests/arm/test_design.py``).
+
     Eq. 21: y = -c0 (d1 - a/2) - d2 s0 s1 with d2 = H(theta_2^t) + L_p falling in q2, so the
     in-sweep ends at q2 = q_min and the recovery can only raise theta_3 first. The drag
     stroke ends as the paper's does: the third joint alone turns the paddle from edge-on
