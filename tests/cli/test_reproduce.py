@@ -1,7 +1,6 @@
 """``ojax reproduce --quick`` end to end, as a user runs it (a subprocess).
 
-Its own file so that pytest-xdist runs it beside the other tests (``--dist loadfile``;
-``--no-loadscope-reorder`` keeps collection order, so it starts early, not last).
+Its own file so that pytest-xdist runs it beside the other tests (``--dist loadfile``).
 The other commands at their smallest size: ``test_smoke.py``.
 
 A green suite with a broken main command is a defect: these tests run the console script
