@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 import ojax
 from ojax.crawl.geometry import beta_closed_form, beta_residual, body_path
 from ojax.numerics.rootfind import bracketed_root
+from tests.crawl.strategies import designs, to_design
 
 MM = 1e-3
 
@@ -67,25 +68,6 @@ def np_half_cycle(theta0, theta1, d):
         return s["lf"] * np.cos(s["af"]) - s["lr"] * np.cos(s["ar"])
 
     return dx1, dx2, y(s1) - y(s0), 0.5 * (e(s1) - e(s0))
-
-
-designs = st.fixed_dictionaries(
-    {
-        "h_f": st.floats(8 * MM, 25 * MM),
-        "H_f": st.floats(5 * MM, 20 * MM),
-        "b_f": st.floats(4 * MM, 15 * MM),
-        "r_f": st.floats(1 * MM, 6 * MM),
-        "h_r": st.floats(8 * MM, 25 * MM),
-        "H_r": st.floats(5 * MM, 20 * MM),
-        "b_r": st.floats(4 * MM, 15 * MM),
-        "r_r": st.floats(1 * MM, 6 * MM),
-        "L": st.floats(70 * MM, 100 * MM),
-    }
-)
-
-
-def to_design(d, dtype=np.float64):
-    return ojax.CrawlDesign(**{k: dtype(v) for k, v in d.items()})
 
 
 # ---------------------------------------------------------------------------------- tests

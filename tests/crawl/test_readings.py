@@ -14,27 +14,9 @@ from hypothesis import strategies as st
 import ojax
 from ojax.crawl import Actuation, fig6_forces
 from tests.crawl import crawl_reference as ref
+from tests.crawl.strategies import designs, to_design
 
 MM = 1e-3
-
-designs = st.fixed_dictionaries(
-    {
-        "h_f": st.floats(8 * MM, 25 * MM),
-        "H_f": st.floats(5 * MM, 20 * MM),
-        "b_f": st.floats(4 * MM, 15 * MM),
-        "r_f": st.floats(1 * MM, 6 * MM),
-        "h_r": st.floats(8 * MM, 25 * MM),
-        "H_r": st.floats(5 * MM, 20 * MM),
-        "b_r": st.floats(4 * MM, 15 * MM),
-        "r_r": st.floats(1 * MM, 6 * MM),
-        "L": st.floats(70 * MM, 100 * MM),
-    }
-)
-
-
-def _design(d, dtype=np.float64):
-    return ojax.CrawlDesign(**{k: dtype(v) for k, v in d.items()})
-
 
 #: jitted once per reading (static), so the hypothesis examples reuse one compilation
 _half_cycle = jax.jit(ojax.half_cycle_displacement, static_argnames="rear")
@@ -52,12 +34,12 @@ def test_half_cycle_matches_geometric_reference_both_readings(d, th):
     assume(all(_ends_up(t, d) for t in th))
     t0, t1 = jnp.float64(th[0]), jnp.float64(th[1])
     for rear, mirror in (("mirror", True), ("printed", False)):
-        hc = _half_cycle(t0, t1, _design(d), rear=rear)
+        hc = _half_cycle(t0, t1, to_design(d), rear=rear)
         np.testing.assert_allclose(
             [hc.dx_1, hc.dx_2], ref.half_cycle(th[0], th[1], d, mirror), atol=1e-12
         )
     # the default is the mirror reading
-    hc = _half_cycle(t0, t1, _design(d))
+    hc = _half_cycle(t0, t1, to_design(d))
     np.testing.assert_allclose(hc.dx_2, ref.half_cycle(th[0], th[1], d, True)[1], atol=1e-12)
 
 
@@ -81,7 +63,7 @@ def test_symmetric_design_printed_stride_is_chord_change_mirror_is_not():
     for sign, th in ((1, 0.1), (-1, 0.5)):
         b = ref.beta_of(th, d)  # 0 for a symmetric robot
         chord_change += sign * ref.chord(th, d["L"]) * np.cos(b)
-    t0, t1, dd = jnp.float64(0.1), jnp.float64(0.5), _design(d)
+    t0, t1, dd = jnp.float64(0.1), jnp.float64(0.5), to_design(d)
     p = _half_cycle(t0, t1, dd, rear="printed")
     m = _half_cycle(t0, t1, dd, rear="mirror")
     np.testing.assert_allclose(p.dx_1 + p.dx_2, chord_change, rtol=1e-12)
