@@ -3,14 +3,21 @@
 import os
 from pathlib import Path
 
-import jax
+# Compilation, not execution, dominates the suite's time: its programs are small. XLA's
+# optimizing passes and its CPU fusion emitters (the MLIR code generator; the classic
+# LLVM IR emitter compiles about twice as fast) change neither results' meaning nor the
+# references' tolerances, so the tests compile without them; the console-script subprocesses
+# inherit XLA_FLAGS (tests/cli/console.py). OJAX_TEST_XLA_OPT=1 compiles as a user's run does.
+_FAST_COMPILE = os.environ.get("OJAX_TEST_XLA_OPT", "0") != "1"
+if _FAST_COMPILE:  # before JAX's backend starts: XLA reads its flags once
+    os.environ["XLA_FLAGS"] = (
+        os.environ.get("XLA_FLAGS", "") + " --xla_cpu_use_fusion_emitters=false"
+    ).strip()
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
-# Compilation, not execution, dominates the suite's time: its programs are small. XLA's
-# optimizing passes change neither results' meaning nor the references' tolerances, so the
-# in-process tests compile without most of them (OJAX_TEST_XLA_OPT=1 turns them back on).
-# Subprocesses (the console script) compile as a user's run does.
-if os.environ.get("OJAX_TEST_XLA_OPT", "0") != "1":
+if _FAST_COMPILE:
     jax.config.update("jax_disable_most_optimizations", True)
 # Persistent compilation cache: CI compiles each function once per fresh clone; local
 # re-runs reuse it.

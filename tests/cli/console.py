@@ -7,8 +7,13 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-# one-line reasons are on stderr; MJX prints its optional-backend notices there too
+# one-line reasons are on stderr; MJX prints its optional-backend notices there too.
+# float32 as a user runs it; compiled without most of XLA's optimizing passes (as the
+# in-process tests are, tests/conftest.py): compilation, not execution, is the time of a
+# smallest-size run, and the passes change no result's meaning. OJAX_TEST_XLA_OPT=1 keeps them.
 ENV = {**os.environ, "MPLBACKEND": "Agg", "JAX_ENABLE_X64": "0"}
+if os.environ.get("OJAX_TEST_XLA_OPT", "0") != "1":
+    ENV["JAX_DISABLE_MOST_OPTIMIZATIONS"] = "1"
 
 
 def ojax(*argv, cwd=ROOT, timeout=900):

@@ -119,7 +119,7 @@ _SHARDED = textwrap.dedent(
 
 def test_sharded_sweep_equals_unsharded_in_subprocess():
     env = dict(os.environ)
-    env["XLA_FLAGS"] = "--xla_force_host_platform_device_count=4"
+    env["XLA_FLAGS"] = env.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4"
     env["JAX_PLATFORMS"] = "cpu"
     out = subprocess.run(
         [sys.executable, "-c", _SHARDED],
