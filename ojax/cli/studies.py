@@ -169,7 +169,7 @@ def swim_study(out: Path, quick: bool = False, arm: ArmDesign | None = None) -> 
     opt = ojax.optimize_gait(arm, steps=(40, 10) if quick else (200, 100), fluid=fluid)
     names = ["A* (plan_gait)", "A* avoid_contacts", "optimized (optimize_gait)"]
     gaits = [plan, plan_safe, opt.trajectory]
-    n_cycles = 8 if quick else 20  # the speed settles with a time constant of seconds
+    n_cycles = 4 if quick else 20  # the speed settles with a time constant of seconds
     r = swim_rollout(gaits, arm, fluid=fluid, period=DEFAULT_PERIOD, n_cycles=n_cycles)
     speed = np.asarray(r.speed)
     md = [
