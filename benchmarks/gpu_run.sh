@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # All GPU measurements of the project in one device call (see BENCHMARKS.md).
 # Run from the repository root on the GPU machine, with the MuJoCo wheels carried in .whl/:
-#   bash benchmarks/gpu_run.sh OUTDIR [step ...]     (steps: env workspace arm search crawl trajopt mjx)
+#   bash benchmarks/gpu_run.sh OUTDIR [step ...]
+#   (steps: env workspace arm search crawl trajopt mjx contacts selfprop sweep2)
 set -uo pipefail
 out=${1:?usage: gpu_run.sh OUTDIR [steps]}
 shift
@@ -32,5 +33,14 @@ for s in $steps; do
     crawl) run crawl 200 python3 -m benchmarks.bench_crawl_sweep --gpu --json "$out/crawl.json" ;;
     trajopt) run trajopt 300 python3 -m benchmarks.bench_trajopt --gpu --json "$out/trajopt.json" ;;
     mjx) run mjx 300 python3 -m benchmarks.bench_mjx --gpu --json "$out/mjx.json" ;;
+    contacts) run contacts 300 python3 -m benchmarks.bench_contacts --gpu --json "$out/contacts.json" ;;
+    selfprop) run selfprop 300 python3 -m ojax bench --gpu --only selfprop --json "$out/selfprop.json" ;;
+    sweep2)  # `ojax sweep arm` end to end twice: a cold and a warm JAX compilation cache
+      for k in 1 2; do
+        t0=$(date +%s%N)
+        run "sweep_arm_run$k" 200 python3 -m ojax --cache-dir /tmp/ojax_cli_cache sweep arm \
+          --n-designs 4096 --grid 12 --chunk 4096 --out "/tmp/sweep_arm_$k" --no-progress
+        echo "sweep_arm_run$k wall_ms $(( ($(date +%s%N) - t0) / 1000000 ))" | tee -a "$out/sweep2.txt"
+      done ;;
   esac
 done

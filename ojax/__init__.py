@@ -77,6 +77,7 @@ _EXPORTS = {
         "robot_mjcf",
         "swim_rollout",
     ),
+    "ojax.mjx.batched": ("batched_model", "model_template"),
     "ojax.numerics.rootfind": ("RootResult", "bracketed_root"),
     "ojax.search": ("ShortestPath", "grid_offsets", "shortest_path"),
     "ojax.sweep.config": ("Param", "load_config", "validate_config"),

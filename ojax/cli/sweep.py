@@ -31,6 +31,7 @@ from ojax.cli._io import (
     given_flags,
     merge_config,
     note,
+    quiet_mjx,
 )
 
 PROG = "ojax sweep crawl"
@@ -52,6 +53,11 @@ CRAWL_DEFAULTS = {
     "solver": "newton",
     "rear": "mirror",
 }
+#: Contact categories of ``ojax sweep crawl --arm-contacts``: the legs, and the floor that
+#: the legs hold the body above, against the arms in their rest pose.
+ARM_CONTACT_CATEGORIES = ("arm_leg", "arm_ground")
+#: Designs per batched MJX check of ``--arm-contacts`` (one compilation for every block).
+ARM_CONTACT_BLOCK = 1 << 16
 
 #: name -> (configure(parser), help); filled by :func:`register_sweep`.
 _SWEEPS: dict[str, tuple[Callable, str]] = {}
@@ -80,8 +86,14 @@ def run_crawl_experiment(
     lo=None,
     hi=None,
     overwrite: bool = False,
+    arm_contacts: bool = False,
 ) -> dict:
     """:func:`ojax.crawl.experiment.crawl_experiment` into ``out``; returns its JSON metrics.
+
+    ``arm_contacts``: check every design's legs against the arms in their rest pose on one
+    batched MJX model (:func:`crawl_arm_contact_mask`) and mark the designs that touch
+    infeasible (:func:`mark_arm_contacts`: objectives 0, off the Pareto front and the
+    table); ``metrics["arm_contacts"]`` counts them.
 
     Writes ``crawl_sweep.npz`` (designs, objectives, Pareto mask), ``crawl_sweep.json``
     (counts, timings, table, finding, refinement), ``crawl_pareto.png`` and
@@ -122,6 +134,10 @@ def run_crawl_experiment(
             rear=rear, lo=SWEEP_LO if lo is None else lo, hi=SWEEP_HI if hi is None else hi,
             store_dir=out / "chunks", overwrite=overwrite,
         )  # fmt: skip
+    if arm_contacts:
+        note(PROG, "MJX check of every design's legs against the arms at rest ...")
+        touch = crawl_arm_contact_mask(res.sweep.designs)
+        res = mark_arm_contacts(res, touch, top_k)
     note(PROG, f"writing the results and drawing the figures into {out} ...")
     from ojax.viz.crawl import plot_pareto, plot_refinement
 
@@ -141,6 +157,80 @@ def run_crawl_experiment(
     save_json_atomic(out / "crawl_sweep.json", metrics)
     _print_summary(metrics)
     return metrics
+
+
+def crawl_arm_contact_mask(designs, block: int = ARM_CONTACT_BLOCK):
+    """(N,) bool: the crawl designs whose legs (or the floor) meet the arms at rest.
+
+    :func:`ojax.mjx.crawl_arm_contacts` (categories :data:`ARM_CONTACT_CATEGORIES`, the
+    default arms at q = 0, body straight) over ``block`` designs at a time, the last block
+    padded, so that one compilation serves all; columns drawn on demand
+    (:class:`ojax.crawl.sweep.SampleColumn`) are read block by block.
+    """
+    import jax
+    import numpy as np
+
+    quiet_mjx()
+    from ojax.mjx import crawl_arm_contacts
+
+    n = len(designs.L)
+    block = max(1, min(int(block), n))
+    out = np.zeros(n, bool)
+    for s in range(0, n, block):  # bounded: ceil(n / block) blocks
+        m = min(block, n - s)
+
+        def rows(c, s=s, m=m):
+            x = np.asarray(c[s : s + m])
+            return np.concatenate([x, np.repeat(x[-1:], block - m, axis=0)]) if m < block else x
+
+        part = jax.tree_util.tree_map(rows, designs)
+        out[s : s + m] = crawl_arm_contacts(part, categories=ARM_CONTACT_CATEGORIES)[0][:m]
+    return out
+
+
+def mark_arm_contacts(res, touch, top_k: int = 10):
+    """The crawl experiment ``res`` with the designs of ``touch`` (N,) marked infeasible.
+
+    Their objectives become 0 and ``feasible`` False; the Pareto front, the counts, the
+    best-design table and the friction finding are recomputed; ``metrics["arm_contacts"]``
+    gives the count and ``refined_touch`` (whether a refined design was among them: the
+    refinement ran before the check).
+    """
+    import numpy as np
+
+    from ojax.crawl.sweep import best_designs, friction_finding
+    from ojax.sweep.runner import pareto_mask
+
+    touch = np.asarray(touch, bool)
+    sweep, metrics = res.sweep, dict(res.metrics)
+    info = {"n_touching": int(touch.sum()), "categories": list(ARM_CONTACT_CATEGORIES),
+            "q_arm": [0.0, 0.0, 0.0]}  # fmt: skip
+    if touch.any():
+        obj = sweep.objectives
+        fields = {}
+        for k, v in obj._asdict().items():
+            v = np.asarray(v)
+            if k == "feasible":
+                v = v & ~touch
+            elif v.dtype != bool:  # objectives are 0 where infeasible
+                v = np.where(touch, 0, v).astype(v.dtype)
+            fields[k] = v
+        obj = type(obj)(**fields)
+        pareto = pareto_mask(obj.stride, obj.sway, obj.feasible)
+        n_feasible = int(np.sum(obj.feasible))
+        sweep = sweep._replace(objectives=obj, pareto=pareto, n_feasible=n_feasible)
+        metrics.update(n_feasible=n_feasible, n_infeasible=sweep.n - n_feasible,
+                       n_pareto=int(pareto.sum()), best=best_designs(sweep, top_k),
+                       friction_finding=friction_finding(sweep))  # fmt: skip
+        reasons = dict(metrics.get("n_infeasible_by_reason", {}))
+        reasons["arm_contact"] = info["n_touching"]
+        metrics["n_infeasible_by_reason"] = reasons
+        refined = [row["index"] for row in res.metrics.get("best", [])][
+            : 0 if res.refinement is None else len(res.refinement.stride)
+        ]
+        info["refined_touch"] = bool(touch[refined].any()) if refined else False
+    metrics["arm_contacts"] = info
+    return res._replace(sweep=sweep, metrics=metrics)
 
 
 def save_npz_by_rows(path, arrays: dict, block: int = 1 << 20) -> None:
@@ -198,6 +288,10 @@ def _print_summary(m: dict) -> None:
             + "".join(f" {row[c]:6.3f}" for c in ("mu_toe_f", "mu_sole_f", "mu_toe_r", "mu_sole_r"))
             + f" {row['stride'] * 1e3:6.2f} {row['sway'] * 1e3:6.2f}"
         )
+    if "arm_contacts" in m:
+        a = m["arm_contacts"]
+        print(f"arm contacts at rest (MJX, {', '.join(a['categories'])}): {a['n_touching']} "
+              "designs touch, marked infeasible")  # fmt: skip
     f = m["friction_finding"]
     if f.get("n_top"):
         t = f["top"]
@@ -251,6 +345,12 @@ def _configure_crawl(p) -> None:
         "them; a folder of another configuration is refused)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--arm-contacts",
+        action="store_true",
+        help="check every design's legs (and the floor) against the arms at rest on one "
+        "batched MJX model and mark the designs that touch infeasible",
+    )
     _key(p, "n_designs", "number of random designs", type=int_range(1))
     _key(p, "chunk", "designs per chunk (a resume point)", type=int_range(1))
     _key(p, "seed", "random seed of the design sample", type=int_range(0))
@@ -291,6 +391,7 @@ def _configure_crawl(p) -> None:
             lo=lo,
             hi=hi,
             overwrite=args.overwrite,
+            arm_contacts=args.arm_contacts,
         )
         return 0
 

@@ -9,6 +9,14 @@ finished chunks in a :class:`ojax.sweep.ChunkStore`, so an interrupted sweep res
 it stopped (a stored chunk is used only if it passes the store's checks). Infeasible
 designs (Eq. 18 not real over the joint range, or no gait found) are masked and counted;
 their objective values are 0, never NaN, so the sweep declares its outputs finite.
+
+With contacts (``contacts = true``, the default of ``ojax sweep arm``) every design's gait
+avoids its own contacts: the MJX contact check of every node of the design's joint grid
+on one batched MJX model (:func:`ojax.mjx.node_distances`, inside the same jitted
+per-design function) gives its node mask, and the gait is planned on the allowed nodes
+(:func:`arm_sweep_contact_metrics`). A design whose plain gait starts or ends on a
+colliding node is masked infeasible (the breaststroke's end points are the workspace's
+extremes); the plain gait is planned too, so the sweep reports what the mask changed.
 """
 
 from __future__ import annotations
@@ -21,7 +29,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ojax.arm.kresling import circumradius
-from ojax.design import PANEL_ANGLE, ArmDesign, Array
+from ojax.design import PANEL_ANGLE, ArmDesign, Array, CrawlDesign
+from ojax.mjx import CATEGORIES, ModelTemplate, model_template, node_distances
 from ojax.sweep.config import Param
 from ojax.sweep.runner import run_sweep
 from ojax.sweep.store import ChunkStore
@@ -44,7 +53,15 @@ ARM_SWEEP_SCHEMA = {
     "range.L_p": Param("interval", [0.010, 0.030], 0.002, 0.08, help="paddle link (m)"),
     "range.plate_area": Param("interval", [4e-4, 1.6e-3], 1e-5, 1e-2, help="paddle (m^2)"),
     "range.q_span": Param("interval", [0.8, 1.4], 0.1, 3.0, help="joint range [0, span] (rad)"),
+    "contacts": Param("bool", True, help="plan every gait around its design's MJX contacts"),
 }
+#: Contact model of a sweep with contacts: pair margin (m) and the clearance (m) below
+#: which a node collides (every category of ``CATEGORIES`` counts).
+CONTACT_MARGIN = 0.02
+CONTACT_CLEARANCE = 0.0
+#: Configurations per MJX batch in flight on a device (bounds the contact check's memory):
+#: CPU, accelerators.
+CONTACT_BUDGET = {"cpu": 4096, "other": 1 << 17}
 
 
 def theta_int_batch(a, b, n: int, panel_angle: float = PANEL_ANGLE) -> np.ndarray:
@@ -116,16 +133,31 @@ class ArmSweepRow(NamedTuple):
     max_area: Array
 
 
-def arm_sweep_metrics(design: ArmDesign, grid: int, fluid=None) -> ArmSweepRow:
-    """Per-design outputs: feasibility, the planned gait's thrust, drag and net (m^3).
+class ArmContactRow(NamedTuple):
+    """Per-design contact outputs of a sweep with contacts (scalars per design).
 
-    For one design (scalar leaves; batch with ``vmap``). Values are 0 where the design is
-    infeasible or no gait was found, so a batch never carries NaN.
+    Attributes:
+        contact_nodes: int32, colliding nodes of the design's joint grid.
+        start_goal_contact: bool, the plain gait's start or goal node collides: the design
+            is masked infeasible (``found`` False).
+        found_plain: bool, the gait planned without the contact mask was found.
+        net_plain: its net strength (m^3); 0 where not found.
+        changed: bool, the contact mask changed the gait: the plain gait was found and
+            visits a colliding node.
+        min_distance: (4,) smallest signed distance per category of
+            :data:`~ojax.mjx.mjcf.CATEGORIES` along the planned (contact-free) cycle (m),
+            clipped to the margin; the margin where no gait was found.
     """
 
-    ok = arm_design_feasible(design)
-    plan = plan_gait(design, n=grid, fluid=fluid)
-    found = ok & plan.found
+    contact_nodes: Array
+    start_goal_contact: Array
+    found_plain: Array
+    net_plain: Array
+    changed: Array
+    min_distance: Array
+
+
+def _row(ok, plan, found) -> ArmSweepRow:
     last = jnp.maximum(plan.thrust.length - 1, 0)
     dy = plan.thrust.position[0, 1] - plan.thrust.position[last, 1]
 
@@ -143,8 +175,95 @@ def arm_sweep_metrics(design: ArmDesign, grid: int, fluid=None) -> ArmSweepRow:
     )
 
 
+def arm_sweep_metrics(design: ArmDesign, grid: int, fluid=None) -> ArmSweepRow:
+    """Per-design outputs: feasibility, the planned gait's thrust, drag and net (m^3).
+
+    For one design (scalar leaves; batch with ``vmap``). Values are 0 where the design is
+    infeasible or no gait was found, so a batch never carries NaN.
+    """
+
+    ok = arm_design_feasible(design)
+    plan = plan_gait(design, n=grid, fluid=fluid)
+    return _row(ok, plan, ok & plan.found)
+
+
+def arm_sweep_contact_metrics(
+    design: ArmDesign,
+    grid: int,
+    template: ModelTemplate,
+    body: CrawlDesign | None = None,
+    fluid=None,
+    block: int | None = None,
+    clearance: float = CONTACT_CLEARANCE,
+) -> tuple[ArmSweepRow, ArmContactRow]:
+    """Per-design outputs of a sweep with contacts: the contact-free gait and what changed.
+
+    One design (scalar leaves; batch with ``vmap``), traceable. Every node of the
+    design's ``grid^3`` joint grid is checked on the batched MJX model
+    (:func:`ojax.mjx.node_distances`, ``block`` configurations at a time); a node
+    collides where a category's distance is ``< clearance`` or not finite. The plain and
+    the contact-avoiding gait are planned by one :func:`ojax.plan_gait` (a ``lax.map``
+    over the two node masks). The row's gait is the contact-avoiding one; it counts as
+    found only if the plain gait's start and goal are free (else the design is masked
+    infeasible, ``start_goal_contact``). Never NaN: 0 (or the margin) where masked.
+
+    Arguments:
+        design: :class:`~ojax.ArmDesign` (scalar leaves).
+        grid: joint-grid points per joint (static).
+        template: :func:`ojax.mjx.model_template` of ``design.n`` sides.
+        body: :class:`~ojax.CrawlDesign` of the body and legs; default ``CrawlDesign()``.
+        fluid: :class:`~ojax.Fluid`; default water.
+        block: configurations per MJX batch (static); default all ``grid^3``.
+        clearance: collision threshold (m), in [0, margin].
+
+    Returns:
+        ``(ArmSweepRow, ArmContactRow)``.
+    """
+    ok = arm_design_feasible(design)
+    dist = node_distances(template, design, body, grid, block)  # (grid^3, 4)
+    hit = ok & jnp.any(~(dist >= clearance), axis=1)  # NaN counts as a contact
+    masks = jnp.stack([jnp.ones_like(hit), ~hit])
+    both = jax.lax.map(lambda m: plan_gait(design, n=grid, fluid=fluid, node_mask=m), masks)
+    plain = jax.tree_util.tree_map(lambda x: x[0], both)
+    plan = jax.tree_util.tree_map(lambda x: x[1], both)
+    ends = jnp.stack([plain.start, plain.goal])
+    start_goal = jnp.any((ends >= 0) & hit[jnp.maximum(ends, 0)])
+    found = ok & plan.found & ~start_goal
+    found_plain = ok & plain.found
+    rows = jnp.arange(plain.cycle.node.shape[0])
+    visits = rows < plain.cycle.length
+    changed = found_plain & jnp.any(visits & hit[plain.cycle.node])
+    on_cycle = (rows < plan.cycle.length)[:, None]
+    margin = jnp.asarray(template.margin, dist.dtype)
+    d_cycle = jnp.min(jnp.where(on_cycle, dist[plan.cycle.node], margin), axis=0)
+    contact = ArmContactRow(
+        contact_nodes=jnp.sum(hit).astype(jnp.int32),
+        start_goal_contact=ok & start_goal,
+        found_plain=found_plain,
+        net_plain=jnp.where(found_plain, plain.net_strength, 0.0).astype(jnp.float32),
+        changed=changed,
+        min_distance=jnp.where(found, d_cycle, margin).astype(jnp.float32),
+    )
+    return _row(ok, plan, found), contact
+
+
+def contact_block(grid: int, in_flight: int, backend: str | None = None) -> int:
+    """Configurations per MJX batch of one design when ``in_flight`` designs run together.
+
+    :data:`CONTACT_BUDGET` configurations per device in all (CPU or accelerator), at
+    least 1, at most ``grid^3``.
+    """
+    backend = jax.default_backend() if backend is None else backend
+    budget = CONTACT_BUDGET["cpu" if backend == "cpu" else "other"]
+    return int(max(1, min(grid**3, budget // max(1, in_flight))))
+
+
 class ArmSweep(NamedTuple):
-    """Result of :func:`run_arm_sweep` (NumPy arrays of leading size N)."""
+    """Result of :func:`run_arm_sweep` (NumPy arrays of leading size N).
+
+    ``rows`` are the contact-avoiding gaits when ``contact`` is not None (a sweep with
+    contacts), the plain gaits otherwise.
+    """
 
     designs: ArmDesign
     rows: ArmSweepRow
@@ -153,18 +272,23 @@ class ArmSweep(NamedTuple):
     n_found: int
     compile_s: float
     run_s: float
+    contact: ArmContactRow | None = None
 
 
 def run_arm_sweep(
     config: dict, store_dir=None, progress: bool = True, mesh=None, *, overwrite: bool = False
 ) -> ArmSweep:
-    """Sample the designs of ``config`` and evaluate :func:`arm_sweep_metrics` on all.
+    """Sample the designs of ``config`` and evaluate :func:`arm_sweep_metrics` on all
+    (with ``config["contacts"]``: :func:`arm_sweep_contact_metrics`, the body and legs of
+    ``CrawlDesign()``, :data:`CONTACT_MARGIN` and :data:`CONTACT_CLEARANCE`).
 
     Arguments:
         config: a validated configuration (:data:`ARM_SWEEP_SCHEMA`).
         store_dir: folder for finished chunks; with it the sweep is resumable (re-running
             the same configuration skips the chunks already on disk that pass the
-            store's checks; a folder of another configuration is refused).
+            store's checks; a folder of another configuration is refused). The store's
+            key is the configuration (``contacts`` included), the device count and, with
+            contacts, the contact model's margin, clearance, categories and MJX block.
         progress: tqdm progress bar.
         mesh: device mesh (default: all local devices).
         overwrite: with ``store_dir``, delete its chunks and start afresh.
@@ -176,27 +300,47 @@ def run_arm_sweep(
 
     designs = sample_arm_designs(config)
     grid = config["grid"]
+    contacts = config.get("contacts", False)
+    n_dev = len(jax.devices()) if mesh is None else mesh.size
+    batch_size = default_batch_size()
+    fn = lambda d: arm_sweep_metrics(d, grid)  # noqa: E731
+    key = {**config, "n_devices": n_dev}
+    if contacts:
+        chunk = -(-min(config["chunk"], config["n_designs"]) // n_dev) * n_dev
+        block = contact_block(grid, batch_size or chunk // n_dev)
+        body = CrawlDesign()
+
+        def fn(d):
+            # the MJX template is built when first traced, after the store took the folder
+            # (a refused folder imports no MJX), with concrete arrays
+            with jax.ensure_compile_time_eval():
+                template = model_template(config["sides"], CONTACT_MARGIN)
+            return arm_sweep_contact_metrics(d, grid, template, body, block=block)
+
+        # the contact model belongs to the configuration (the block to the computation)
+        key.update(contact_margin=CONTACT_MARGIN, contact_clearance=CONTACT_CLEARANCE,
+                   contact_block=block, contact_categories=list(CATEGORIES))  # fmt: skip
     store = None
     if store_dir is not None:
-        n_dev = len(jax.devices()) if mesh is None else mesh.size
 
         def store(n_chunks, overwrite=False):
-            key = {**config, "n_devices": n_dev}
             return ChunkStore(store_dir, key, n_chunks, overwrite=overwrite)
 
     r = run_sweep(
-        lambda d: arm_sweep_metrics(d, grid),
+        fn,
         designs,
         chunk=config["chunk"],
         mesh=mesh,
         progress=progress,
         desc="arm sweep",
         store=store,
-        batch_size=default_batch_size(),
+        batch_size=batch_size,
         overwrite=overwrite and store is not None,
         finite=True,
     )
-    rows = ArmSweepRow(*(np.asarray(v) for v in r.outputs))
+    out = r.outputs if contacts else (r.outputs, None)
+    rows = ArmSweepRow(*(np.asarray(v) for v in out[0]))
+    contact = None if out[1] is None else ArmContactRow(*(np.asarray(v) for v in out[1]))
     return ArmSweep(
         designs=designs,
         rows=rows,
@@ -205,6 +349,7 @@ def run_arm_sweep(
         n_found=int(rows.found.sum()),
         compile_s=r.compile_s,
         run_s=r.run_s,
+        contact=contact,
     )
 
 
@@ -232,7 +377,11 @@ def design_values(designs: ArmDesign) -> dict:
 
 
 def best_arm_designs(result: ArmSweep, k: int = 10, key: str = "net") -> list[dict]:
-    """The ``k`` found designs with the largest ``key`` (SI values), best first."""
+    """The ``k`` found designs with the largest ``key`` (SI values), best first.
+
+    With contacts (``result.contact``) only contact-free gaits are found, and each row
+    gains ``contact_free`` (True) and ``min_distance_m`` (per category, along its cycle).
+    """
     score = np.where(result.rows.found, getattr(result.rows, key), -np.inf)
     order = np.argsort(-score, kind="stable")[: min(k, result.n_found)]
     vals = design_values(result.designs)
@@ -241,8 +390,53 @@ def best_arm_designs(result: ArmSweep, k: int = 10, key: str = "net") -> list[di
         row = {"index": int(i)}
         row.update({p: float(v[i]) for p, v in vals.items()})
         row.update({m: float(getattr(result.rows, m)[i]) for m in ("thrust", "drag", "net")})
+        if result.contact is not None:
+            dist = result.contact.min_distance[i]
+            row["contact_free"] = bool(np.all(dist >= CONTACT_CLEARANCE))
+            row["min_distance_m"] = {c: float(v) for c, v in zip(CATEGORIES, dist, strict=True)}
         out.append(row)
     return out
+
+
+def contact_summary(result: ArmSweep) -> dict | None:
+    """What the contact masks of a sweep with contacts changed (None without contacts).
+
+    Returns:
+        dict: ``n_with_contact_nodes`` (designs with a colliding grid node),
+        ``n_start_goal_contact`` (masked infeasible: the plain gait's start or goal
+        collides), ``n_changed`` (plain gait found and visiting a colliding node),
+        ``n_changed_lost`` (of those, no contact-free gait), ``n_changed_kept`` (a
+        contact-free gait found), and over the kept ones the net strength before and after
+        (``net_plain_m3``, ``net_m3``: sums) and the relative change ``net / net_plain - 1``
+        (``net_change_median``, ``net_change_min``, ``net_change_max``; None when no
+        design was kept); ``n_found_plain`` and ``n_found`` (gaits without and with the
+        mask).
+    """
+    c = result.contact
+    if c is None:
+        return None
+    rows = result.rows
+    kept = c.changed & rows.found
+    rel = None
+    if kept.any():
+        base = c.net_plain[kept].astype(np.float64)
+        rel = rows.net[kept].astype(np.float64) / np.where(base != 0, base, np.nan) - 1.0
+        rel = rel[np.isfinite(rel)]
+    stat = lambda f: float(f(rel)) if rel is not None and rel.size else None  # noqa: E731
+    return {
+        "n_with_contact_nodes": int(np.sum(c.contact_nodes > 0)),
+        "n_start_goal_contact": int(np.sum(c.start_goal_contact)),
+        "n_changed": int(np.sum(c.changed)),
+        "n_changed_lost": int(np.sum(c.changed & ~rows.found)),
+        "n_changed_kept": int(np.sum(kept)),
+        "net_plain_m3": float(np.sum(c.net_plain[kept], dtype=np.float64)),
+        "net_m3": float(np.sum(rows.net[kept], dtype=np.float64)),
+        "net_change_median": stat(np.median),
+        "net_change_min": stat(np.min),
+        "net_change_max": stat(np.max),
+        "n_found_plain": int(np.sum(c.found_plain)),
+        "n_found": int(np.sum(rows.found)),
+    }
 
 
 def design_at(designs: ArmDesign, i: int) -> ArmDesign:

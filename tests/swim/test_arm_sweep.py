@@ -1,6 +1,5 @@
 """Arm design sweep: feasibility mask, batching, and resuming after a kill."""
 
-import os
 import signal
 import subprocess
 import sys
@@ -16,12 +15,15 @@ import ojax
 from ojax.sweep.config import validate_config
 from ojax.swim.arm_sweep import (
     ARM_SWEEP_SCHEMA,
+    ArmContactRow,
+    ArmSweepRow,
     arm_design_feasible,
     arm_sweep_metrics,
     design_at,
     sample_arm_designs,
     theta_int_batch,
 )
+from tests.cli.console import ENV
 
 
 def _cfg(**kw):
@@ -96,13 +98,13 @@ def test_infeasible_design_is_masked_not_nan():
 def _sweep_cmd(out: Path):
     return [
         sys.executable, "-m", "ojax", "sweep", "arm", "--n-designs", "64", "--grid", "8",
-        "--chunk", "4", "--seed", "5", "--contact-check", "0", "--out", str(out), "--no-progress",
+        "--chunk", "4", "--seed", "5", "--contact-check", "0", "--no-contacts", "--out", str(out),
+        "--no-progress",
     ]  # fmt: skip
 
 
 def test_sweep_resumes_after_kill_with_identical_results(tmp_path):
-    env = dict(os.environ, MPLBACKEND="Agg")
-    env.pop("XLA_FLAGS", None)
+    env = dict(ENV)  # the console script's environment: float32, the suite's compile flags
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     subprocess.run(_sweep_cmd(ref), env=env, check=True, capture_output=True, timeout=600)
     # start again into another folder and SIGKILL it once a few chunks are on disk
@@ -134,14 +136,78 @@ def test_sweep_resumes_after_kill_with_identical_results(tmp_path):
     assert r.returncode == 2 and "another configuration" in r.stderr
 
 
-def test_contact_check_of_the_best_designs(tmp_path):
+def test_contact_check_of_the_best_designs_without_contacts(tmp_path):
+    """--no-contacts: the K best plain cycles checked on one batched MJX model."""
     from ojax.cli.arm_sweep import run_arm_experiment
 
-    cfg = _cfg(n_designs=4, grid=4, chunk=4, seed=2)
+    cfg = _cfg(n_designs=4, grid=4, chunk=4, seed=2, contacts=False)
     m = run_arm_experiment(cfg, tmp_path, progress=False, top_k=2, contact_k=1)
     c = m["contact_check_of_best"]
-    assert c["n_checked"] == 1 and 0 <= c["n_colliding"] <= 1
+    assert c["n_checked"] == 1 and 0 <= c["n_colliding"] <= 1 and m["contacts"] is None
     row = m["best"][0]
     assert row["contact_free"] == (min(row["min_distance_m"].values()) >= 0.0)
     assert set(row["min_distance_m"]) == {"arm_body", "arm_arm", "arm_leg", "arm_ground"}
     assert "contact_free" not in m["best"][1]
+
+
+def test_sweep_with_contacts_plans_around_each_designs_contacts(tmp_path):
+    """Every design's row == plan_gait on its own node mask (batched contact_node_mask);
+    designs whose plain start or goal collides are masked; a resumed sweep is identical."""
+    from ojax.cli.arm_sweep import run_arm_experiment
+    from ojax.swim.arm_sweep import run_arm_sweep
+
+    cfg = _cfg(n_designs=8, grid=4, chunk=4, seed=7)
+    assert cfg["contacts"] is True  # the default
+    m = run_arm_experiment(cfg, tmp_path, progress=False, top_k=3, contact_k=2)
+    a = dict(np.load(tmp_path / "arm_sweep.npz"))
+    rows = ArmSweepRow(*(a[k] for k in ArmSweepRow._fields))
+    c = ArmContactRow(*(a[f"contact_{k}"] for k in ArmContactRow._fields))
+    ok = np.flatnonzero(rows.feasible)
+    assert 4 <= ok.size < 8  # infeasible designs too: masked, counted, 0
+    bad = ~rows.feasible
+    assert not (rows.found[bad].any() or c.changed[bad].any() or c.contact_nodes[bad].any())
+    designs = jax.tree_util.tree_map(lambda x: np.asarray(x)[ok], sample_arm_designs(cfg))
+    hit = ojax.contact_node_mask(designs, 4)
+    assert hit.shape == (ok.size, 64)
+    np.testing.assert_array_equal(c.contact_nodes[ok], hit.sum(axis=1))
+    for j, i in enumerate(ok):
+        d = design_at(designs, j)
+        hit_i = hit[j]
+        plain = ojax.plan_gait(d, n=4)
+        plan = ojax.plan_gait(d, n=4, node_mask=~hit_i)
+        ends = hit_i[int(plain.start)] or hit_i[int(plain.goal)]
+        assert bool(c.start_goal_contact[i]) == bool(ends)
+        assert bool(rows.found[i]) == (bool(plan.found) and not ends)
+        assert bool(c.found_plain[i]) == bool(plain.found)
+        nodes = np.asarray(plain.cycle.node)[: int(plain.cycle.length)]
+        assert bool(c.changed[i]) == (bool(plain.found) and bool(hit_i[nodes].any()))
+        if rows.found[i]:
+            np.testing.assert_allclose(rows.net[i], plan.net_strength, rtol=1e-5)
+            np.testing.assert_allclose(rows.thrust[i], plan.thrust.strength, rtol=1e-5)
+            q = np.asarray(plan.cycle.q)[: int(plan.cycle.length)]
+            assert not bool(np.asarray(ojax.check_contacts(q[None], _batch(d)).any).any())
+        np.testing.assert_allclose(c.net_plain[i], plain.net_strength if plain.found else 0.0,
+                                   rtol=1e-5)  # fmt: skip
+        for v in (rows.net[i], c.net_plain[i], *c.min_distance[i]):
+            assert np.isfinite(v)
+    s = m["contacts"]
+    assert s["n_changed"] == int(c.changed.sum()) and s["n_start_goal_contact"] == int(
+        c.start_goal_contact.sum()
+    )
+    assert s["n_changed"] > 0 and s["n_found"] == int(rows.found.sum())
+    assert all(row["contact_free"] for row in m["best"])
+    assert m["contact_check_of_best"]["n_colliding"] == 0
+    # resumed after losing a chunk: the same rows, bit for bit
+    (tmp_path / "chunks" / "chunk_000001.npz").unlink()
+    r = run_arm_sweep(cfg, store_dir=tmp_path / "chunks", progress=False)
+    for name, got in (*r.rows._asdict().items(),
+                      *((f"contact_{k}", v) for k, v in r.contact._asdict().items())):  # fmt: skip
+        np.testing.assert_array_equal(got, a[name], err_msg=name)
+    # contacts are part of the store's key: the plain sweep is another configuration
+    with pytest.raises(ValueError, match="another configuration"):
+        run_arm_sweep(_cfg(n_designs=8, grid=4, chunk=4, seed=7, contacts=False),
+                      store_dir=tmp_path / "chunks", progress=False)  # fmt: skip
+
+
+def _batch(d):
+    return jax.tree_util.tree_map(lambda x: np.asarray(x)[None], d)
