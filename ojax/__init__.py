@@ -7,7 +7,8 @@ vmap-compatible, SI units inside (m, rad, kg, N, s). The subpackages are namespa
 - :mod:`ojax.design`: the design pytrees (``ArmDesign``, ``CrawlDesign``, ``Fluid``);
 - :mod:`ojax.arm`: Kresling towers (Eq. 18), DH kinematics (Eqs. 19-21), joint space, thrust;
 - :mod:`ojax.crawl`: the crawling model (Eqs. 5-17, Fig. 6), its sweep and refinement;
-- :mod:`ojax.swim`: paddle dynamics, strokes, the A* gait planner, trajectory optimization;
+- :mod:`ojax.swim`: paddle dynamics, strokes, the A* gait planner, trajectory optimization,
+  the self-propelled swimmer;
 - :mod:`ojax.search`: generic exact grid shortest paths (no robot in it);
 - :mod:`ojax.sweep`: the chunked, sharded, resumable sweep runner and its chunk store;
 - :mod:`ojax.numerics`: the bracketed root finder;
@@ -113,6 +114,7 @@ _EXPORTS = {
         "gait_end_point",
         "stroke_endpoints",
     ),
+    "ojax.swim.body": ("SwimBody",),
     "ojax.swim.gait": ("Cycle", "GaitPlan", "Stroke", "gait_edge_costs", "plan_gait"),
     "ojax.swim.paddle": (
         "CycleMetrics",
@@ -122,6 +124,9 @@ _EXPORTS = {
         "paddle_state",
         "polyline_metrics",
     ),
+    "ojax.swim.selfprop": ("SwimResult", "gait_trajectory", "swim_simulate"),
+    "ojax.swim.selfprop_compare": ("SwimComparison", "compare_swim_strokes"),
+    "ojax.swim.selfprop_opt": ("SwimOptResult", "optimize_swim_stroke"),
     "ojax.swim.trajectory": ("JointTrajectory", "fourier_basis", "time_grid"),
     "ojax.swim.trajopt": (
         "Pin",

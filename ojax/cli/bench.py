@@ -15,7 +15,16 @@ from ojax.cli._args import HelpFormatter, check_path, in_file, out_file
 from ojax.cli._io import note, quiet_mjx
 
 #: benchmark names, in the order ``ojax bench`` runs them (``benchmarks.BENCHMARKS``' keys).
-NAMES = ("workspace", "search", "crawl_sweep", "arm_sweep", "trajopt", "mjx", "contacts")
+NAMES = (
+    "workspace",
+    "search",
+    "crawl_sweep",
+    "arm_sweep",
+    "trajopt",
+    "mjx",
+    "contacts",
+    "selfprop",
+)
 
 
 def _benchmarks_root() -> Path:

@@ -4,8 +4,9 @@ Why a room of its own: everything that turns the arm (:mod:`ojax.arm`) into a sw
 here: the paddle's quasi-steady plate drag along a stroke, smooth periodic strokes
 (Fourier joint trajectories), the paper's breaststroke planner on the joint grid (built on
 the generic :mod:`ojax.search`), gradient-based stroke optimization (optax), co-design
-gradients, and the arm design sweep. It may use the MuJoCo contact check
-(:mod:`ojax.mjx`) to plan around contacts.
+gradients, the arm design sweep, and the self-propelled swimmer (a planar body that moves
+under its paddles) with its speed- and efficiency-optimal strokes. It may use the MuJoCo
+contact check (:mod:`ojax.mjx`) to plan around contacts, and compares with the MJX rollout.
 """
 
 from ojax.swim.arm_sweep import (
@@ -17,6 +18,7 @@ from ojax.swim.arm_sweep import (
     run_arm_sweep,
     sample_arm_designs,
 )
+from ojax.swim.body import SwimBody
 from ojax.swim.codesign import DesignGradient, DesignLoopResult, design_gradient, improve_design
 from ojax.swim.compare import (
     Comparison,
@@ -36,6 +38,9 @@ from ojax.swim.paddle import (
     paddle_state,
     polyline_metrics,
 )
+from ojax.swim.selfprop import SwimResult, gait_trajectory, swim_simulate
+from ojax.swim.selfprop_compare import SwimComparison, compare_swim_strokes
+from ojax.swim.selfprop_opt import SwimOptResult, optimize_swim_stroke
 from ojax.swim.trajectory import JointTrajectory, fourier_basis, time_grid
 from ojax.swim.trajectory import evaluate as evaluate_trajectory
 from ojax.swim.trajectory import fit as fit_trajectory
@@ -65,10 +70,15 @@ __all__ = [
     "PaddleState",
     "Pin",
     "Stroke",
+    "SwimBody",
+    "SwimComparison",
+    "SwimOptResult",
+    "SwimResult",
     "TrajOptConfig",
     "TrajOptResult",
     "arm_design_feasible",
     "arm_sweep_metrics",
+    "compare_swim_strokes",
     "compare_with_astar",
     "comparison_table",
     "cycle_metrics",
@@ -79,10 +89,12 @@ __all__ = [
     "gait_cycle_path",
     "gait_edge_costs",
     "gait_end_point",
+    "gait_trajectory",
     "improve_design",
     "make_pin",
     "optimize_gait",
     "optimize_gait_batch",
+    "optimize_swim_stroke",
     "paddle_force",
     "paddle_state",
     "plan_gait",
@@ -91,6 +103,7 @@ __all__ = [
     "run_arm_sweep",
     "sample_arm_designs",
     "stroke_endpoints",
+    "swim_simulate",
     "time_grid",
     "trajectory_from_path",
     "trajopt_config",

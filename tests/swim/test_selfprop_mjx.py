@@ -1,0 +1,177 @@
+"""The self-propelled swimmer against MuJoCo: the arms' mass layout, the same arm motion in
+C MuJoCo, and the four strokes of the comparison against the MJX rollout (``swim_rollout``).
+
+The model is set up as MJX swims (the robot's total mass read from the MuJoCo model, the
+MJX body drag C_BODY pi R^2 along x, no added mass). The strokes are those of
+``compare_swim_strokes()`` at its defaults (the impulse optimum of ``optimize_gait``, the
+speed and efficiency optima of ``optimize_swim_stroke``), fixed here so that no optimizer
+runs; both models play them as the same 100 joint samples per period. One MJX compilation.
+"""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+import ojax
+from ojax.mjx import robot_mjcf
+from ojax.mjx.arm_mjcf import slide_exact
+from ojax.mjx.mjcf import BODY_RADIUS
+from ojax.mjx.rollout import C_BODY
+from ojax.swim.selfprop_kin import arm_mass_points, mount_frames
+
+ARM = ojax.ArmDesign.create(dtype=np.float64)
+FL = ojax.Fluid.create(dtype=np.float64)
+MODEL = mujoco.MjModel.from_xml_string(robot_mjcf(ARM, mode="swim"))
+#: the model as MJX swims: MJX's mass and body drag, no added mass
+BODY_MJX = ojax.SwimBody.create(
+    dtype=np.float64,
+    mass=float(MODEL.body_mass.sum()),
+    surge_drag=C_BODY * math.pi * BODY_RADIUS**2,
+    added_mass_surge=0.0,
+    added_mass_sway=0.0,
+    added_inertia_yaw=0.0,
+)
+IMPULSE = [
+    [-0.04013172975, 0.003697030882, 0.1080331367],
+    [1.076189592, -1.035482349, 0.4689659279],
+    [-0.0418020879, 0.001902700675, -0.01078191495],
+    [0.0351603508, 0.003178050799, -0.03397289911],
+    [-0.6391958853, 0.8842745479, 0.7950092852],
+    [0.0009170184745, -2.200087898e-05, 0.01518190065],
+    [-0.07271583705, 0.06902857892, -0.000726294679],
+]
+SPEED = [
+    [-0.09058522678, -0.01636765805, 0.1263649942],
+    [0.8236629293, -0.7987833102, 0.06676439876],
+    [-0.08277273008, 0.0393441605, -0.02405535756],
+    [-0.005229313266, 0.01635961524, -0.01060791507],
+    [-1.016529989, 1.262836203, 1.057395471],
+    [0.04929796018, -0.0357406075, 0.01806654535],
+    [-0.06683985179, 0.05175477079, -0.04431281614],
+]
+EFFICIENCY = [
+    [0.2944125908, -0.2017812955, 0.02343141316],
+    [0.9675757117, -0.5546166758, 0.4718288381],
+    [-0.0005450850125, 0.03582711046, -0.01458945809],
+    [0.04251218463, 0.01957653319, -0.0740645943],
+    [-0.404208361, 0.9622328658, 1.139855468],
+    [-0.03578082724, 0.08013190321, 0.01431169086],
+    [-0.04902805389, 0.005267206873, 0.01269452153],
+]
+STROKES = tuple(np.asarray(c) for c in (IMPULSE, SPEED, EFFICIENCY))
+
+
+def samples(coef, m=100):
+    return ojax.gait_trajectory(ojax.evaluate_trajectory(coef, ojax.time_grid(m), ARM), m)
+
+
+def test_arm_mass_points_are_the_mjcf_geom_centres():
+    d = mujoco.MjData(MODEL)
+    names = ("t0", "l0", "t1", "l1", "t2", "l2", "plate")
+    origin, axes = (np.asarray(x) for x in mount_frames(ARM))
+    torso = MODEL.body("torso").id
+    for q in np.random.default_rng(3).uniform(0.0, 1.2, (4, 3)):
+        for s in "LR":
+            for i in range(3):
+                d.qpos[MODEL.jnt_qposadr[MODEL.joint(f"q{i}_{s}").id]] = q[i]
+                d.qpos[MODEL.jnt_qposadr[MODEL.joint(f"s{i}_{s}").id]] = slide_exact(q[i], ARM)
+        mujoco.mj_kinematics(MODEL, d)
+        R_t = d.xmat[torso].reshape(3, 3)
+        pts = np.asarray(arm_mass_points(q, ARM))
+        for k, s in enumerate("LR"):
+            got = [R_t.T @ (d.geom_xpos[MODEL.geom(f"{g}_{s}").id] - d.xpos[torso]) for g in names]
+            np.testing.assert_allclose(origin[k] + pts @ axes[k].T, np.array(got), atol=1e-9)
+            # each arm body weighs a seventh of the arm per geom it holds
+            bodies = [MODEL.geom_bodyid[MODEL.geom(f"{g}_{s}").id] for g in names]
+            for b in set(bodies):
+                np.testing.assert_allclose(
+                    MODEL.body_mass[b], bodies.count(b) * 0.015 / 7, rtol=1e-7
+                )
+    # the SwimBody default arm mass is the MJCF's
+    np.testing.assert_allclose(float(ojax.SwimBody().arm_mass), 0.015, rtol=1e-12)
+    np.testing.assert_allclose(MODEL.body_mass.sum(), 0.1, rtol=1e-8)
+
+
+def test_the_same_arm_motion_moves_the_body_as_in_mujoco():
+    """C MuJoCo, swim_rollout's forces, arms that follow the stroke (stiff servos with a
+    velocity feed-forward, slides held to Eq. 18 at 0.1 ms steps): x per cycle within 0.3 %.
+
+    With MJX's own actuation (servos kp = 0.05 N m/rad lagging by kv / kp = 20 ms, a slide
+    equality that the 1 ms step keeps soft) the arms do not follow the stroke exactly; see
+    MODEL.md for how much that moves the speed.
+    """
+    tr = samples(STROKES[0])
+    q_s, M = np.asarray(tr.q), 100
+    ts, kp, kv, n_cyc = 1e-4, 50.0, 0.05, 3
+    m = mujoco.MjModel.from_xml_string(robot_mjcf(ARM, mode="swim", timestep=ts))
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    m.eq_solref[:, 0] = 2 * ts
+    m.actuator_gainprm[:, 0] = kp
+    m.actuator_biasprm[:, 1] = -kp
+    m.actuator_biasprm[:, 2] = -kv
+    d = mujoco.MjData(m)
+    adr = lambda j: m.jnt_qposadr[m.joint(j).id]  # noqa: E731
+    for s in "LR":
+        for i in range(3):
+            d.qpos[adr(f"q{i}_{s}")] = q_s[0, i]
+            d.qpos[adr(f"s{i}_{s}")] = slide_exact(q_s[0, i], ARM)
+    mujoco.mj_forward(m, d)
+    paddle = [m.body(f"paddle_{s}").id for s in "LR"]
+    c_p = 0.5 * float(FL.C_d) * float(FL.rho) * float(ARM.plate_area)
+    c_b = 0.5 * C_BODY * float(FL.rho) * math.pi * BODY_RADIUS**2
+    jac = np.zeros((3, m.nv))
+    n = round(1.0 / ts)
+    x = [0.0]
+    for k in range(n_cyc * n):
+        ph = ((k + 1) * ts % 1.0) * M
+        j = int(ph + 1e-9) % M
+        dq = q_s[(j + 1) % M] - q_s[j]
+        q = q_s[j] + (ph - int(ph + 1e-9)) * dq
+        d.ctrl[:] = np.tile(q + kv / kp * dq * M, 2)
+        d.xfrc_applied[:] = 0.0
+        for b in paddle:
+            mujoco.mj_jac(m, d, jac, None, d.xipos[b], b)
+            v, nrm = jac @ d.qvel, d.xmat[b].reshape(3, 3)[:, 0]
+            d.xfrc_applied[b, :3] = -c_p * abs(v @ nrm) * (v @ nrm) * nrm
+        d.xfrc_applied[1, 0] -= c_b * abs(d.qvel[0]) * d.qvel[0]
+        mujoco.mj_step(m, d)
+        if (k + 1) % n == 0:
+            x.append(d.qpos[0])
+    r = ojax.swim_simulate(tr, tr, ARM, BODY_MJX, FL, dt=1 / 200)
+    x_model = np.asarray(r.pose[:: 200 * 1, 0])[: n_cyc + 1]
+    np.testing.assert_allclose(np.diff(x), np.diff(x_model), rtol=3e-3)
+
+
+@pytest.fixture(scope="module")
+def comparison():
+    return ojax.compare_swim_strokes(ARM, BODY_MJX, FL, n=16, strokes=STROKES, mjx_cycles=8)
+
+
+def test_speeds_agree_with_the_mjx_rollout(comparison):
+    """8 periods from rest in both models, each speed averaged over the last 4 (MJX's
+    statistic; 20 periods and the cruise: MODEL.md, within 0.7, 1.2, 1.4 and 3.4 %)."""
+    c = comparison
+    u, v = np.asarray(c.startup_speed), np.asarray(c.mjx.speed)
+    assert bool(np.all(c.model.converged)) and bool(np.all(c.mjx.ok))
+    # A*, impulse optimum and speed optimum within 3 %, the efficiency optimum within 4 %
+    # (the MJX arms lag their targets and its slides give: MODEL.md)
+    np.testing.assert_allclose(u[:3], v[:3], rtol=0.03)
+    np.testing.assert_allclose(u[3], v[3], rtol=0.04)
+    # the speed ratios between the strokes
+    np.testing.assert_allclose(u[1] / u[0], v[1] / v[0], rtol=0.03)
+    np.testing.assert_allclose(u[2] / u[1], v[2] / v[1], rtol=0.03)
+    # the ranking: speed optimum > impulse optimum > A* ~ efficiency optimum, in both
+    cruise = np.asarray(c.model.cruise_speed)
+    for w in (u, v, cruise):
+        assert w[2] > w[1] > w[0] and w[2] > w[3]
+    assert np.all(cruise > u)  # still accelerating after 8 periods
+    # the efficiency optimum swims at the A* gait's speed for a fraction of its cost
+    np.testing.assert_allclose(cruise[3], c.target_speed, rtol=5e-3)
+    cot = np.asarray(c.model.cost_of_transport)
+    assert cot[3] < 0.1 * cot[0] and cot[3] < cot[1] < cot[2]
+    assert len(c.table.strip().splitlines()) == 6 and "efficiency optimum" in c.table
+    assert c.model.pose.shape == (4, 8 * 200 + 1, 3)
+    # the fixed-body impulse: the impulse optimum has the largest (it maximizes it)
+    assert int(np.argmax(c.fixed_impulse)) == 1
