@@ -127,6 +127,15 @@ _EXPORTS = {
     "ojax.swim.selfprop": ("SwimResult", "gait_trajectory", "swim_simulate"),
     "ojax.swim.selfprop_compare": ("SwimComparison", "compare_swim_strokes"),
     "ojax.swim.selfprop_opt": ("SwimOptResult", "optimize_swim_stroke"),
+    "ojax.swim.selfprop_path": (
+        "CycleRollout",
+        "PathResult",
+        "figure_eight_course",
+        "follow_path",
+        "rollout_cycles",
+        "square_course",
+    ),
+    "ojax.swim.selfprop_turn": ("TurnResult", "max_yaw_rate", "optimize_turn"),
     "ojax.swim.trajectory": ("JointTrajectory", "fourier_basis", "time_grid"),
     "ojax.swim.trajopt": (
         "Pin",
@@ -145,6 +154,9 @@ _RENAMED = {
     "trajectory_from_path": ("ojax.swim.trajectory", "from_path"),
     "random_trajectory": ("ojax.swim.trajectory", "random_coef"),
     "trajopt_config": ("ojax.swim.trajopt", "make_config"),
+    "swim_codesign": ("ojax.swim.selfprop_codesign", "codesign"),
+    "swim_codesign_sweep": ("ojax.swim.selfprop_codesign", "codesign_sweep"),
+    "SwimCodesignResult": ("ojax.swim.selfprop_codesign", "CodesignResult"),
 }
 _WHERE = {name: (mod, name) for mod, names in _EXPORTS.items() for name in names}
 _WHERE.update(_RENAMED)

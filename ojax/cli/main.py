@@ -35,6 +35,7 @@ COMMAND_MODULES = [
     "ojax.cli.trajopt",
     "ojax.cli.robot",
     "ojax.cli.arm_sweep",
+    "ojax.cli.swim",
 ]
 
 

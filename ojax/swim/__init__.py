@@ -39,8 +39,20 @@ from ojax.swim.paddle import (
     polyline_metrics,
 )
 from ojax.swim.selfprop import SwimResult, gait_trajectory, swim_simulate
+from ojax.swim.selfprop_codesign import CodesignResult as SwimCodesignResult
+from ojax.swim.selfprop_codesign import codesign as swim_codesign
+from ojax.swim.selfprop_codesign import codesign_sweep as swim_codesign_sweep
 from ojax.swim.selfprop_compare import SwimComparison, compare_swim_strokes
 from ojax.swim.selfprop_opt import SwimOptResult, optimize_swim_stroke
+from ojax.swim.selfprop_path import (
+    CycleRollout,
+    PathResult,
+    figure_eight_course,
+    follow_path,
+    rollout_cycles,
+    square_course,
+)
+from ojax.swim.selfprop_turn import TurnResult, max_yaw_rate, optimize_turn
 from ojax.swim.trajectory import JointTrajectory, fourier_basis, time_grid
 from ojax.swim.trajectory import evaluate as evaluate_trajectory
 from ojax.swim.trajectory import fit as fit_trajectory
@@ -63,19 +75,23 @@ __all__ = [
     "Comparison",
     "Cycle",
     "CycleMetrics",
+    "CycleRollout",
     "DesignGradient",
     "DesignLoopResult",
     "GaitPlan",
     "JointTrajectory",
     "PaddleState",
+    "PathResult",
     "Pin",
     "Stroke",
     "SwimBody",
+    "SwimCodesignResult",
     "SwimComparison",
     "SwimOptResult",
     "SwimResult",
     "TrajOptConfig",
     "TrajOptResult",
+    "TurnResult",
     "arm_design_feasible",
     "arm_sweep_metrics",
     "compare_swim_strokes",
@@ -84,7 +100,9 @@ __all__ = [
     "cycle_metrics",
     "design_gradient",
     "evaluate_trajectory",
+    "figure_eight_course",
     "fit_trajectory",
+    "follow_path",
     "fourier_basis",
     "gait_cycle_path",
     "gait_edge_costs",
@@ -92,17 +110,23 @@ __all__ = [
     "gait_trajectory",
     "improve_design",
     "make_pin",
+    "max_yaw_rate",
     "optimize_gait",
     "optimize_gait_batch",
     "optimize_swim_stroke",
+    "optimize_turn",
     "paddle_force",
     "paddle_state",
     "plan_gait",
     "polyline_metrics",
     "random_trajectory",
+    "rollout_cycles",
     "run_arm_sweep",
     "sample_arm_designs",
+    "square_course",
     "stroke_endpoints",
+    "swim_codesign",
+    "swim_codesign_sweep",
     "swim_simulate",
     "time_grid",
     "trajectory_from_path",

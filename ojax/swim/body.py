@@ -147,7 +147,10 @@ def body_coefficients(
 
 
 #: Exact default values (SI) of the SwimBody fields (:func:`body_coefficients`).
-SWIM_BODY_DEFAULTS = body_coefficients()
+#: Evaluated eagerly even when this module is first imported inside a ``jit`` trace (the lazy
+#: ``ojax`` attributes import it on first use).
+with jax.ensure_compile_time_eval():
+    SWIM_BODY_DEFAULTS = body_coefficients()
 #: Fields that may be 0 (the others must be > 0).
 _NONNEG = (
     "arm_mass",

@@ -27,6 +27,7 @@ COMMANDS = {
     "robot": ["robot", "--crawl"],
     "sweep crawl": ["sweep", "crawl", "--n-designs", "8"],
     "sweep arm": ["sweep", "arm", "--n-designs", "8"],
+    "swim": ["swim", "--quick"],
     "reproduce": ["reproduce", "--quick"],
 }
 

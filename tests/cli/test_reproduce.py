@@ -18,7 +18,7 @@ def test_reproduce_quick_writes_every_result(tmp_path):
     out = tmp_path / "results"
     ojax("reproduce", "--quick", "--out", out)
     metrics = json.loads((out / "metrics.json").read_text())
-    expected = {"workspace", "crawl", "gait", "trajopt", "robot", "arm_sweep"}
+    expected = {"workspace", "crawl", "gait", "trajopt", "robot", "arm_sweep", "swim"}
     assert expected <= set(metrics), sorted(metrics)
     for name in expected:
         assert metrics[name]["wall_s"] > 0
