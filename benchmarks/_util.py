@@ -24,6 +24,19 @@ def timeit(fn, repeats: int = 5, warmup: int = 1) -> float:
     return statistics.median(ts)
 
 
+def timed(fn, repeats):
+    """(median seconds, first-call seconds incl. compile, result)."""
+    t0 = time.perf_counter()
+    out = jax.block_until_ready(fn())
+    first = time.perf_counter() - t0
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = jax.block_until_ready(fn())
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts)), first, out
+
+
 def compile_time(jitted, *args, **kwargs) -> tuple[Any, float]:
     """(compiled executable, seconds to lower + compile) of a ``jax.jit`` function."""
     t0 = time.perf_counter()

@@ -28,20 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import ojax
-from benchmarks._util import row
-
-
-def timed(fn, repeats):
-    """(median seconds, first-call seconds incl. compile, result)."""
-    t0 = time.perf_counter()
-    out = jax.block_until_ready(fn())
-    first = time.perf_counter() - t0
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = jax.block_until_ready(fn())
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts)), first, out
+from benchmarks._util import row, timed
 
 
 def random_grid(n, seed=0, batch=None, dtype=np.float32):

@@ -19,29 +19,14 @@ calls, each blocked on its result.
 
 from __future__ import annotations
 
-import statistics
-import time
-
 import jax
 import numpy as np
 
 import ojax
-from benchmarks._util import row
+from benchmarks._util import row, timed
 
 #: (ojax batch, MJX batch, n_cycles, period s) per size.
 SIZES = {"quick": (8, 8, 2, 1.0), "cpu": (64, 64, 2, 1.0), "gpu": (4096, 4096, 2, 1.0)}
-
-
-def _timed(fn, repeats):
-    t0 = time.perf_counter()
-    out = jax.block_until_ready(fn())
-    first = time.perf_counter() - t0
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn())
-        ts.append(time.perf_counter() - t0)
-    return out, first, statistics.median(ts)
 
 
 def measure(batch: int, mjx_batch: int, n_cycles: int, period: float, repeats: int = 2) -> dict:
@@ -57,7 +42,7 @@ def measure(batch: int, mjx_batch: int, n_cycles: int, period: float, repeats: i
         return r.cruise_speed, r.converged
 
     sim = jax.jit(jax.vmap(one))
-    (speed, conv), first, wall = _timed(lambda: sim(coefs, designs), repeats)
+    wall, first, (speed, conv) = timed(lambda: sim(coefs, designs), repeats)
     sim_s = batch * n_cycles * period
     res = {
         "batch": batch,
@@ -76,7 +61,7 @@ def measure(batch: int, mjx_batch: int, n_cycles: int, period: float, repeats: i
     def mjx():
         return ojax.swim_rollout(gaits, arm, period=period, n_cycles=max(n_cycles, 2)).speed
 
-    _, first_m, wall_m = _timed(mjx, repeats)
+    wall_m, first_m, _ = timed(mjx, repeats)
     res.update(
         mjx_batch=mjx_batch,
         mjx_wall_s=wall_m,
