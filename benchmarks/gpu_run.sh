@@ -17,6 +17,7 @@ else
 fi
 export PYTHONUNBUFFERED=1 MPLBACKEND=Agg NCCL_NVLS_ENABLE=0
 export JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache XLA_PYTHON_CLIENT_PREALLOCATE=false
+stamp() { while IFS= read -r l; do printf '%s %s\n' "$(date +%T.%3N)" "$l"; done; }
 run() {  # name timeout cmd...
   local name=$1 t=$2; shift 2
   echo "=== $name ($(date +%T))"
@@ -38,8 +39,9 @@ for s in $steps; do
     sweep2)  # `ojax sweep arm` end to end twice: a cold and a warm JAX compilation cache
       for k in 1 2; do
         t0=$(date +%s%N)
-        run "sweep_arm_run$k" 200 python3 -m ojax --cache-dir /tmp/ojax_cli_cache sweep arm \
-          --n-designs 4096 --grid 12 --chunk 4096 --out "/tmp/sweep_arm_$k" --no-progress
+        echo "=== sweep_arm_run$k ($(date +%T.%3N))"
+        timeout 200 python3 -m ojax --cache-dir /tmp/ojax_cli_cache sweep arm --n-designs 4096 \
+          --grid 12 --chunk 4096 --out "/tmp/sweep_arm_$k" --no-progress 2>&1 | stamp | tail -40
         echo "sweep_arm_run$k wall_ms $(( ($(date +%s%N) - t0) / 1000000 ))" | tee -a "$out/sweep2.txt"
       done ;;
   esac

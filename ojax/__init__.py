@@ -93,10 +93,12 @@ _EXPORTS = {
     "ojax.sweep.store": ("ChunkStore",),
     "ojax.swim.arm_sweep": (
         "ARM_SWEEP_SCHEMA",
+        "ArmContactRow",
         "ArmSweep",
         "ArmSweepRow",
         "arm_design_feasible",
         "arm_sweep_metrics",
+        "contact_node_masks",
         "run_arm_sweep",
         "sample_arm_designs",
     ),

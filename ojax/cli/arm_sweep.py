@@ -38,26 +38,16 @@ FIGURE_K = 3
 
 def best_plans(r, best: list[dict], k: int, grid: int) -> list:
     """The gaits of the ``k`` best designs (``ojax.plan_gait``): with contacts, planned
-    around each design's own contacts (node masks of the batched MJX model, as in the
-    sweep), else the plain gaits."""
-    import jax
-    import numpy as np
-
-    from ojax.swim.arm_sweep import design_at
+    around each design's own contacts (the node masks the sweep kept, no MJX call), else
+    the plain gaits."""
+    from ojax.swim.arm_sweep import contact_node_masks, design_at
     from ojax.swim.gait import plan_gait
 
     idx = [row["index"] for row in best[:k]]
-    if not idx:
-        return []
     masks = [None] * len(idx)
-    if r.contact is not None:
-        quiet_mjx()
-        from ojax.mjx.contact import contact_node_mask
-        from ojax.swim.arm_sweep import CONTACT_CLEARANCE, CONTACT_MARGIN
-
-        some = jax.tree_util.tree_map(lambda x: np.asarray(x)[idx], r.designs)
-        hit = contact_node_mask(some, grid, margin=CONTACT_MARGIN, clearance=CONTACT_CLEARANCE)
-        masks = list(~hit)
+    if r.contact is not None and idx:
+        bits = r.contact.node_bits[idx]
+        masks = list(~contact_node_masks(r.contact._replace(node_bits=bits), grid))
     return [plan_gait(design_at(r.designs, i), n=grid, node_mask=m)
             for i, m in zip(idx, masks, strict=True)]  # fmt: skip
 

@@ -11,10 +11,12 @@ contact check (:mod:`ojax.mjx`) to plan around contacts, and compares with the M
 
 from ojax.swim.arm_sweep import (
     ARM_SWEEP_SCHEMA,
+    ArmContactRow,
     ArmSweep,
     ArmSweepRow,
     arm_design_feasible,
     arm_sweep_metrics,
+    contact_node_masks,
     run_arm_sweep,
     sample_arm_designs,
 )
@@ -70,6 +72,7 @@ from ojax.swim.trajopt import make_config as trajopt_config
 
 __all__ = [
     "ARM_SWEEP_SCHEMA",
+    "ArmContactRow",
     "ArmSweep",
     "ArmSweepRow",
     "Comparison",
@@ -96,6 +99,7 @@ __all__ = [
     "arm_sweep_metrics",
     "compare_swim_strokes",
     "compare_with_astar",
+    "contact_node_masks",
     "comparison_table",
     "cycle_metrics",
     "design_gradient",

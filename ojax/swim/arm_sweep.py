@@ -134,7 +134,8 @@ class ArmSweepRow(NamedTuple):
 
 
 class ArmContactRow(NamedTuple):
-    """Per-design contact outputs of a sweep with contacts (scalars per design).
+    """Per-design contact outputs of a sweep with contacts (scalars per design, but for
+    ``node_bits`` and ``min_distance``).
 
     Attributes:
         contact_nodes: int32, colliding nodes of the design's joint grid.
@@ -147,6 +148,9 @@ class ArmContactRow(NamedTuple):
         min_distance: (4,) smallest signed distance per category of
             :data:`~ojax.mjx.mjcf.CATEGORIES` along the planned (contact-free) cycle (m),
             clipped to the margin; the margin where no gait was found.
+        node_bits: (ceil(grid^3 / 8),) uint8, the colliding nodes bit-packed in flat node
+            order (:func:`contact_node_masks` unpacks them): the node mask that the gait
+            was planned around, so that it can be planned again without MJX.
     """
 
     contact_nodes: Array
@@ -155,6 +159,23 @@ class ArmContactRow(NamedTuple):
     net_plain: Array
     changed: Array
     min_distance: Array
+    node_bits: Array
+
+
+def contact_node_masks(contact: ArmContactRow, grid: int) -> np.ndarray:
+    """The colliding nodes (B, grid^3) bool of a sweep's designs, from ``node_bits``.
+
+    Arguments:
+        contact: :attr:`ArmSweep.contact` (or its rows of some designs), ``node_bits``
+            (B, ceil(grid^3 / 8)).
+        grid: the sweep's joint-grid points per joint.
+
+    Returns:
+        NumPy bool (B, grid^3): True where the node collides (``~`` of it is the
+        ``node_mask`` of :func:`ojax.plan_gait`).
+    """
+    bits = np.asarray(contact.node_bits, np.uint8)
+    return np.unpackbits(bits, axis=-1, count=grid**3).astype(bool)
 
 
 def _row(ok, plan, found) -> ArmSweepRow:
@@ -243,6 +264,7 @@ def arm_sweep_contact_metrics(
         net_plain=jnp.where(found_plain, plain.net_strength, 0.0).astype(jnp.float32),
         changed=changed,
         min_distance=jnp.where(found, d_cycle, margin).astype(jnp.float32),
+        node_bits=jnp.packbits(hit),
     )
     return _row(ok, plan, found), contact
 
@@ -319,7 +341,8 @@ def run_arm_sweep(
 
         # the contact model belongs to the configuration (the block to the computation)
         key.update(contact_margin=CONTACT_MARGIN, contact_clearance=CONTACT_CLEARANCE,
-                   contact_block=block, contact_categories=list(CATEGORIES))  # fmt: skip
+                   contact_block=block, contact_categories=list(CATEGORIES),
+                   contact_fields=list(ArmContactRow._fields))  # fmt: skip
     store = None
     if store_dir is not None:
 

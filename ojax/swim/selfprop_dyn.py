@@ -146,13 +146,27 @@ _RK4_KIN = (0, 1, 1, 2)
 _RK4_C = (0.0, 0.5, 0.5, 1.0)
 _RK4_B = (1.0, 2.0, 2.0, 1.0)
 
+#: Runge-Kutta stages per loop iteration of :func:`run_period`, per backend (default
+#: :data:`SCAN_UNROLL_DEFAULT`). On an accelerator each iteration of a compiled loop costs
+#: kernel launches and a predicate read by the host whatever the batch, so one Runge-Kutta
+#: step (4 stages) runs per iteration; on the CPU one stage, which keeps the compiled
+#: program small. BENCHMARKS.md has the measured trade-off against compile time.
+SCAN_UNROLL = {"cpu": 1}
+SCAN_UNROLL_DEFAULT = 4
+
+
+def scan_unroll() -> int:
+    """The ``unroll`` of :func:`run_period`'s scan on the default backend (:data:`SCAN_UNROLL`)."""
+    return SCAN_UNROLL.get(jax.default_backend(), SCAN_UNROLL_DEFAULT)
+
 
 def run_period(state0, kin: CycleKin, arm, body, fluid, period: float, fixed: bool = False):
     """One stroke period of classical Runge-Kutta 4 steps from ``state0`` (11,).
 
     ``kin`` (:func:`~ojax.swim.selfprop_kin.cycle_kinematics`) has leading axes (steps,
     3 stages); the step is ``period / steps``. The scan runs over the 4 ``steps``
-    Runge-Kutta stages, one right-hand side in its body (a small compiled program).
+    Runge-Kutta stages, one right-hand side in its body (a small compiled program),
+    unrolled by :func:`scan_unroll` (the same arithmetic).
     ``fixed`` holds the body still (nu = 0).
 
     Returns:
@@ -181,7 +195,9 @@ def run_period(state0, kin: CycleKin, arm, body, fluid, period: float, fixed: bo
         return (y, acc, k), (y[:3], nu)
 
     zero = jnp.zeros_like(state0)
-    (y, _, _), (poses, nus) = jax.lax.scan(stage, (state0, zero, zero), (stages, c, b, last))
+    (y, _, _), (poses, nus) = jax.lax.scan(
+        stage, (state0, zero, zero), (stages, c, b, last), unroll=min(scan_unroll(), n4)
+    )
     return y, (poses[3::4], nus[0::4])
 
 
@@ -190,6 +206,7 @@ __all__ = [
     "loads",
     "mass_matrix",
     "run_period",
+    "scan_unroll",
     "solve3",
     "state_rate",
     "velocity_from_momentum",

@@ -154,7 +154,7 @@ def test_sweep_with_contacts_plans_around_each_designs_contacts(tmp_path):
     """Every design's row == plan_gait on its own node mask (batched contact_node_mask);
     designs whose plain start or goal collides are masked; a resumed sweep is identical."""
     from ojax.cli.arm_sweep import run_arm_experiment
-    from ojax.swim.arm_sweep import run_arm_sweep
+    from ojax.swim.arm_sweep import contact_node_masks, run_arm_sweep
 
     cfg = _cfg(n_designs=8, grid=4, chunk=4, seed=7)
     assert cfg["contacts"] is True  # the default
@@ -170,6 +170,9 @@ def test_sweep_with_contacts_plans_around_each_designs_contacts(tmp_path):
     hit = ojax.contact_node_mask(designs, 4)
     assert hit.shape == (ok.size, 64)
     np.testing.assert_array_equal(c.contact_nodes[ok], hit.sum(axis=1))
+    # the node masks the sweep keeps (bit-packed) are the per-node check's, node for node
+    np.testing.assert_array_equal(contact_node_masks(c, 4)[ok], hit)
+    assert not contact_node_masks(c, 4)[bad].any()
     for j, i in enumerate(ok):
         d = design_at(designs, j)
         hit_i = hit[j]

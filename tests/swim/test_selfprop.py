@@ -328,3 +328,19 @@ def test_gait_trajectory_is_what_mjx_plays():
     np.testing.assert_array_equal(tr.q, gait_reference(path, 20))
     np.testing.assert_allclose(tr.t, np.arange(20) * 0.1)
     np.testing.assert_allclose(tr.qd, (np.roll(tr.q, -1, 0) - tr.q) / 0.1)
+
+
+def test_the_unrolled_scan_of_accelerators_is_the_same_integration(monkeypatch):
+    """``run_period`` unrolls its stage scan on accelerators (``scan_unroll``): forced here on
+    the CPU, one period from a moving state matches the rolled loop to rounding (float64)."""
+    from ojax.swim import selfprop_dyn as dyn
+    from ojax.swim.selfprop_kin import cycle_kinematics
+
+    kin = cycle_kinematics((C1, C2), ("fourier", "fourier"), ARM, 1.0, 16)
+    y0 = jnp.zeros(11).at[3:6].set(jnp.array([0.01, -0.002, 1e-4]))
+    ref = dyn.run_period(y0, kin, ARM, BODY, FL, 1.0)
+    monkeypatch.setattr(dyn, "SCAN_UNROLL", {"cpu": 4})
+    assert dyn.scan_unroll() == 4
+    got = dyn.run_period(y0, kin, ARM, BODY, FL, 1.0)
+    for a, b in zip(jax.tree_util.tree_leaves(got), jax.tree_util.tree_leaves(ref), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
