@@ -29,3 +29,37 @@ jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
 # the console script's own cache (``ojax --cache-dir``): every ``ojax`` subprocess of the suite
 # shares one folder, so a command that several tests run compiles once per clone
 os.environ.setdefault("OJAX_CACHE_DIR", str(_cache / "cli"))
+
+_TESTS = Path(__file__).resolve().parent
+#: The test files that take longest (each 40-170 s of one core), scheduled first: under
+#: ``--dist loadfile`` a long file that starts last leaves the other process idle to the end
+#: (longest processing time first). The others keep their collection order after them.
+SLOW_FIRST = (
+    "cli/test_reproduce.py",
+    "swim/test_arm_sweep.py",
+    "mjx/test_mjx.py",
+    "test_readme.py",
+    "swim/test_trajopt.py",
+    "swim/test_gait.py",
+    "swim/test_selfprop_mjx.py",
+)
+
+
+def pytest_configure(config):
+    # pytest-xdist would reorder the files by their number of tests, which puts the single
+    # long end-to-end test last; keep the order below instead
+    if hasattr(config.option, "loadscopereorder"):
+        config.option.loadscopereorder = False
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(SLOW_FIRST)}
+
+    def key(item):
+        try:
+            rel = Path(str(item.fspath)).resolve().relative_to(_TESTS).as_posix()
+        except ValueError:
+            return len(rank)
+        return rank.get(rel, len(rank))
+
+    items.sort(key=key)  # stable: the rest keep pytest's order

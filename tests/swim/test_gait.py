@@ -246,16 +246,11 @@ def test_brute_force_enumeration_is_itself_exhaustive():
     assert list(itertools.islice(neighbours((0, 0, 0), (1, 1, 2)), 5)) == [(0, 0, 1)]
 
 
-def test_cli_gait_writes_figure_and_json(tmp_path):
-    import json
-
+def test_cli_gait_refuses_a_grid_without_a_gait():
+    """``ojax gait --n 2`` exits 2 (``ojax reproduce --quick`` runs the command end to end:
+    tests/cli/test_reproduce.py checks its JSON against ``plan_gait``)."""
     from ojax.cli.main import main
 
-    assert main(["gait", "--out", str(tmp_path), "--n", "3"]) == 0
-    m = json.loads((tmp_path / "gait.json").read_text())
-    plan = ojax.plan_gait(n=3)
-    np.testing.assert_allclose(m["thrust_strength_mm3"], float(plan.thrust.strength) * 1e9)
-    assert (tmp_path / "fig_swimming_gait.png").stat().st_size > 10_000
     with pytest.raises(SystemExit) as e:
         main(["gait", "--n", "2"])
     assert e.value.code == 2
