@@ -173,8 +173,18 @@ def contact_node_masks(contact: ArmContactRow, grid: int) -> np.ndarray:
     Returns:
         NumPy bool (B, grid^3): True where the node collides (``~`` of it is the
         ``node_mask`` of :func:`ojax.plan_gait`).
+
+    Raises:
+        ValueError: ``grid`` is not an integer >= 2 or not the sweep's grid.
     """
     bits = np.asarray(contact.node_bits, np.uint8)
+    if isinstance(grid, bool) or not isinstance(grid, int | np.integer) or grid < 2:
+        raise ValueError(f"grid (points per joint) must be an integer >= 2, got {grid!r}")
+    if bits.shape[-1] != -(-(grid**3) // 8):
+        raise ValueError(
+            f"grid = {grid} needs {-(-(grid**3) // 8)} bytes of node_bits per design, the "
+            f"sweep's rows have {bits.shape[-1]}: give the sweep's own grid"
+        )
     return np.unpackbits(bits, axis=-1, count=grid**3).astype(bool)
 
 

@@ -173,6 +173,8 @@ def test_sweep_with_contacts_plans_around_each_designs_contacts(tmp_path):
     # the node masks the sweep keeps (bit-packed) are the per-node check's, node for node
     np.testing.assert_array_equal(contact_node_masks(c, 4)[ok], hit)
     assert not contact_node_masks(c, 4)[bad].any()
+    with pytest.raises(ValueError, match="grid = 5"):
+        contact_node_masks(c, 5)
     for j, i in enumerate(ok):
         d = design_at(designs, j)
         hit_i = hit[j]
