@@ -278,7 +278,8 @@ def shortest_path(
             (one Pallas/Triton GPU kernel per round; 3-D grids with moves of at most one
             cell per axis only; on the CPU it runs in Pallas's interpreter, for tests),
             ``"dense"`` (every cell of a growing box per step) or ``"auto"``: blocks on
-            the CPU, tiled on a GPU where it applies, dense otherwise. Every engine gives
+            the CPU, tiled on a GPU where it applies and the grid has at least
+            ``TILED_MIN_CELLS`` (20^3) cells, dense otherwise. Every engine gives
             the same optimum (and path, unless several paths are optimal).
 
     Returns:
@@ -326,13 +327,26 @@ def shortest_path(
     return _search(edge_cost, offsets, start, goal, heuristic, max_len=max_len, engine=engine)
 
 
+#: Fewest grid cells for which ``engine="auto"`` takes the tiled kernel on a GPU. Below it
+#: the dense engine: on small grids its rounds cost about as little, and it compiles in about
+#: half the time (an H100, 4096 designs' gaits on 12^3 grids: compile 10.6 s and run 0.14 s
+#: against 19.0 s and 0.10 s; BENCHMARKS.md).
+TILED_MIN_CELLS = 20**3
+
+
 def _engine_config(engine, backend, unit3, shape, block=8, chunk=None, tiled=None) -> tuple:
     """The static engine tuple of a call: ``("blocks", block, chunk)``, ``("tiled",
     options)`` or ``("dense",)``. ``"auto"``: blocks on the CPU, tiled on a GPU where it
-    applies (``unit3``), dense otherwise."""
+    applies (``unit3``) to grids of at least :data:`TILED_MIN_CELLS` cells, dense
+    otherwise."""
     if engine == "auto":
+        big = math.prod(shape) >= TILED_MIN_CELLS
         engine = (
-            "blocks" if backend == "cpu" else "tiled" if backend == "gpu" and unit3 else "dense"
+            "blocks"
+            if backend == "cpu"
+            else "tiled"
+            if backend == "gpu" and unit3 and big
+            else "dense"
         )
     if engine == "tiled":
         return ("tiled", TiledOptions() if tiled is None else tiled)
