@@ -127,7 +127,12 @@ _EXPORTS = {
         "polyline_metrics",
     ),
     "ojax.swim.selfprop": ("SwimResult", "gait_trajectory", "swim_simulate"),
-    "ojax.swim.selfprop_compare": ("SwimComparison", "compare_swim_strokes"),
+    "ojax.swim.selfprop_compare": (
+        "StrokeContacts",
+        "SwimComparison",
+        "compare_swim_strokes",
+        "stroke_contacts",
+    ),
     "ojax.swim.selfprop_opt": ("SwimOptResult", "optimize_swim_stroke"),
     "ojax.swim.selfprop_path": (
         "CycleRollout",

@@ -1,5 +1,6 @@
-"""``ojax swim``: the self-propelled swimmer: strokes compared, turning, path following,
-co-design; a Markdown table, figures, a GIF and a JSON of metrics."""
+"""``ojax swim``: the self-propelled swimmer: strokes compared, turning, path following (a
+square, and in a full run a figure eight), the optimized strokes' contact check (full run),
+co-design; Markdown tables, figures, a GIF and a JSON of metrics."""
 
 from __future__ import annotations
 
@@ -15,19 +16,22 @@ MM = 1e3
 #: Target yaw rates of the turning study (deg/s).
 TURN_TARGETS_DEG = (20.0, 40.0, 60.0)
 
-#: Sizes of a full run and of ``--quick`` (a smoke run of every stage).
+#: Sizes of a full run and of ``--quick`` (a smoke run; it leaves out the figure eight and
+#: the MJX contact check, each a compilation of its own).
 SIZES = {
     "full": dict(
         n=16, K=3, steps=(200, 100), swim_steps=(60, 20), mjx=True, mjx_cycles=20, m=100,
-        turn_steps=80, turn_grid=7, turn_dt=1 / 32, turn_cycles=6,
+        turn_steps=300, turn_lr=0.01, turn_ramp=0.4, turn_grid=7, turn_dt=1 / 32, turn_cycles=6,
         path_side=0.3, path_speed=0.06, path_adam=400, path_stages=4, path_steps=16,
-        gif_frames=80, cd_steps=100, sweep_n=256, cd_dt=1 / 32,
+        eight=True, eight_size=0.3, eight_adam=600, eight_stages=8, contacts=True,
+        contact_m=40, gif_frames=80, cd_steps=100, sweep_n=256, cd_dt=1 / 32,
     ),
     "quick": dict(
         n=6, K=2, steps=(20, 0), swim_steps=(10, 0), mjx=False, mjx_cycles=2, m=32,
-        turn_steps=8, turn_grid=3, turn_dt=1 / 16, turn_cycles=2,
+        turn_steps=16, turn_lr=0.1, turn_ramp=0.25, turn_grid=3, turn_dt=1 / 16, turn_cycles=2,
         path_side=0.1, path_speed=0.06, path_adam=8, path_stages=2, path_steps=8,
-        gif_frames=12, cd_steps=4, sweep_n=8, cd_dt=1 / 16,
+        eight=False, eight_size=0.1, eight_adam=8, eight_stages=2, contacts=False,
+        contact_m=8, gif_frames=12, cd_steps=4, sweep_n=8, cd_dt=1 / 16,
     ),
 }  # fmt: skip
 
@@ -43,6 +47,7 @@ def run(out: Path, quick: bool = False) -> dict:
     import numpy as np
 
     from ojax.design import ArmDesign, Fluid
+    from ojax.mjx.mjcf import CATEGORIES
     from ojax.sweep.store import atomic_write, save_json_atomic, save_npz_atomic
     from ojax.swim.body import SwimBody
     from ojax.swim.selfprop_codesign import (
@@ -52,8 +57,13 @@ def run(out: Path, quick: bool = False) -> dict:
         codesign,
         codesign_sweep,
     )
-    from ojax.swim.selfprop_compare import compare_swim_strokes
-    from ojax.swim.selfprop_path import follow_path, rollout_cycles, square_course
+    from ojax.swim.selfprop_compare import compare_swim_strokes, stroke_contacts
+    from ojax.swim.selfprop_path import (
+        figure_eight_course,
+        follow_path,
+        rollout_cycles,
+        square_course,
+    )
     from ojax.swim.selfprop_turn import optimize_turn
     from ojax.swim.trajectory import DEFAULT_PERIOD
 
@@ -90,7 +100,7 @@ def run(out: Path, quick: bool = False) -> dict:
     targets = [math.radians(x) for x in TURN_TARGETS_DEG] + [None]
     turn = optimize_turn(
         arm, targets, base=base, body=body, fluid=fluid, steps=S["turn_steps"],
-        grid=S["turn_grid"], dt=S["turn_dt"],
+        lr=S["turn_lr"], ramp=S["turn_ramp"], grid=S["turn_grid"], dt=S["turn_dt"],
     )  # fmt: skip
     jax.block_until_ready(turn)
     timings["turn"] = time.perf_counter() - t0
@@ -140,6 +150,43 @@ def run(out: Path, quick: bool = False) -> dict:
     print(f"path following: RMS error {_f(path.rms_error) * MM:.1f} mm, max {_f(path.max_error) * MM:.1f} mm, "
           f"waypoints {np.round(np.asarray(path.waypoint_error) * MM, 1).tolist()} mm")  # fmt: skip
 
+    def path_metrics(p, course):
+        return {
+            "course": course,
+            "reference_speed_m_s": S["path_speed"],
+            "cycles": int(p.beta.shape[0]),
+            "rms_error_m": _f(p.rms_error),
+            "max_error_m": _f(p.max_error),
+            "waypoint_error_m": np.asarray(p.waypoint_error).tolist(),
+            "loss": [_f(p.init_loss), _f(p.loss)],
+            "converged": bool(p.converged),
+        }
+
+    eight = None
+    if S["eight"]:
+        note(PROG, f"path following: a figure eight of {S['eight_size'] * MM:.0f} mm ...")
+        t0 = time.perf_counter()
+        eight = follow_path(
+            base, figure_eight_course(S["eight_size"]), arm, body, fluid, speed=S["path_speed"],
+            steps=S["path_steps"], adam_steps=S["eight_adam"], stages=S["eight_stages"],
+        )  # fmt: skip
+        jax.block_until_ready(eight)
+        timings["figure_eight"] = time.perf_counter() - t0
+        print(f"figure eight: RMS error {_f(eight.rms_error) * MM:.1f} mm, "
+              f"max {_f(eight.max_error) * MM:.1f} mm")  # fmt: skip
+
+    contacts = None
+    if S["contacts"]:
+        note(PROG, "contact check of the optimized strokes (MJX) ...")
+        t0 = time.perf_counter()
+        checked = {name: cmp.coef[k] for k, name in enumerate(cmp.names) if cmp.coef[k] is not None}
+        for i, name in enumerate(names):
+            checked[f"turn, {name}"] = (turn.left[i], turn.right[i])
+        contacts = stroke_contacts(checked, arm, m=S["contact_m"])
+        timings["contacts"] = time.perf_counter() - t0
+        atomic_write(out / "swim_contacts.md", lambda f: f.write(contacts.table.encode()))
+        print(contacts.table)
+
     note(PROG, f"co-design ({S['cd_steps']} Adam steps) and a sweep of {S['sweep_n']} designs ...")
     t0 = time.perf_counter()
     cd = codesign(base, arm, body, fluid, steps=S["cd_steps"], dt=S["cd_dt"])
@@ -183,21 +230,39 @@ def run(out: Path, quick: bool = False) -> dict:
     vz.plot_path(r.pose, r.cycle_pose, path.waypoints, path.reference, out / "fig_swim_path.png")
     vz.animate_path(r.t, r.pose, path.waypoints, out / "swim_path.gif", frames=S["gif_frames"])
     files += [str(out / f) for f in ("fig_swim_turns.png", "fig_swim_path.png", "swim_path.gif")]
+    if eight is not None:
+        r8 = eight.rollout
+        vz.plot_path(r8.pose, r8.cycle_pose, eight.waypoints, eight.reference,
+                     out / "fig_swim_path_eight.png",
+                     title="path following, a figure eight: per-period strokes optimized "
+                     "through the rollout")  # fmt: skip
+        files.append(str(out / "fig_swim_path_eight.png"))
+    if contacts is not None:
+        files.append(str(out / "swim_contacts.md"))
     metrics = {
         "quick": quick,
         "strokes": strokes,
         "turning": turns,
         "max_yaw_rate_deg_s": turns[-1]["yaw_rate_deg_s"],
         "min_turning_radius_m": min_radius,
-        "path": {
-            "course": f"square, {S['path_side']} m sides",
-            "reference_speed_m_s": S["path_speed"],
-            "cycles": int(path.beta.shape[0]),
-            "rms_error_m": _f(path.rms_error),
-            "max_error_m": _f(path.max_error),
-            "waypoint_error_m": np.asarray(path.waypoint_error).tolist(),
-            "loss": [_f(path.init_loss), _f(path.loss)],
-            "converged": bool(path.converged),
+        "path": path_metrics(path, f"square, {S['path_side']} m sides"),
+        "figure_eight": None
+        if eight is None
+        else path_metrics(eight, f"figure eight (lemniscate of Gerono), {S['eight_size']} m"),
+        "contacts": None
+        if contacts is None
+        else {
+            "samples_per_period": contacts.samples,
+            "categories": list(CATEGORIES),
+            "strokes": {
+                name: {
+                    "contact_free": bool(contacts.contact_free[k]),
+                    "least_distance_m": dict(
+                        zip(CATEGORIES, np.asarray(contacts.distance[k]).tolist(), strict=True)
+                    ),
+                }
+                for k, name in enumerate(contacts.names)
+            },
         },
         "codesign": codesign_m,
         "timings_s": timings,
@@ -208,7 +273,8 @@ def run(out: Path, quick: bool = False) -> dict:
         out / "swim_strokes.npz",
         {"speed_coef": np.asarray(base), "turn_left": np.asarray(turn.left),
          "turn_right": np.asarray(turn.right), "path_beta": np.asarray(path.beta),
-         "codesign_coef": np.asarray(cd.coef), "codesign_params": np.asarray(cd.params)},
+         "codesign_coef": np.asarray(cd.coef), "codesign_params": np.asarray(cd.params),
+         **({} if eight is None else {"eight_beta": np.asarray(eight.beta)})},
     )  # fmt: skip
     print(f"wrote {out}")
     return metrics

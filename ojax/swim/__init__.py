@@ -44,7 +44,12 @@ from ojax.swim.selfprop import SwimResult, gait_trajectory, swim_simulate
 from ojax.swim.selfprop_codesign import CodesignResult as SwimCodesignResult
 from ojax.swim.selfprop_codesign import codesign as swim_codesign
 from ojax.swim.selfprop_codesign import codesign_sweep as swim_codesign_sweep
-from ojax.swim.selfprop_compare import SwimComparison, compare_swim_strokes
+from ojax.swim.selfprop_compare import (
+    StrokeContacts,
+    SwimComparison,
+    compare_swim_strokes,
+    stroke_contacts,
+)
 from ojax.swim.selfprop_opt import SwimOptResult, optimize_swim_stroke
 from ojax.swim.selfprop_path import (
     CycleRollout,
@@ -89,6 +94,7 @@ __all__ = [
     "Stroke",
     "SwimBody",
     "SwimCodesignResult",
+    "StrokeContacts",
     "SwimComparison",
     "SwimOptResult",
     "SwimResult",
@@ -128,6 +134,7 @@ __all__ = [
     "run_arm_sweep",
     "sample_arm_designs",
     "square_course",
+    "stroke_contacts",
     "stroke_endpoints",
     "swim_codesign",
     "swim_codesign_sweep",

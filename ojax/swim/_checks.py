@@ -13,7 +13,14 @@ import operator
 import jax
 import numpy as np
 
-__all__ = ["check_finite", "check_int", "check_real", "is_concrete"]
+__all__ = [
+    "check_finite",
+    "check_int",
+    "check_real",
+    "check_static_reals",
+    "check_steps_per_period",
+    "is_concrete",
+]
 
 
 def is_concrete(x) -> bool:
@@ -67,3 +74,27 @@ def check_finite(name: str, x, shape: str = "") -> None:
         raise ValueError(f"{name} must be a real array{shape}, got dtype {arr.dtype}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite (no NaN or inf){shape}")
+
+
+def check_static_reals(*specs) -> dict:
+    """Concrete (static) non-negative reals, by name: ``specs`` are ``(name, value, strict)``
+    triples (``strict``: > 0, else >= 0). Returns ``{name: float}``.
+
+    A traced value is refused: these settings shape a compiled program.
+    """
+    vals = {}
+    for name, value, strict in specs:
+        if not is_concrete(value):
+            raise ValueError(f"{name} must be a concrete number (static), not traced")
+        vals[name] = check_real(name, value, 0, strict=strict)
+    return vals
+
+
+def check_steps_per_period(period: float, dt, default: int) -> int:
+    """The Runge-Kutta steps per period of a step bound ``dt`` in (0, period] s: the fewest
+    steps of at most ``dt`` (``dt`` None: ``default`` steps)."""
+    dt = period / default if dt is None else dt
+    dt = check_real("dt", dt, 0, strict=True)
+    if dt is None or dt > period:
+        raise ValueError(f"dt must be a concrete number in (0, period] s, got {dt}")
+    return max(1, math.ceil(period / dt - 1e-9))

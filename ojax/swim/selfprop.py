@@ -329,6 +329,14 @@ def validate_if_concrete(name, obj):
             raise ValueError(f"{name}: {e}") from None
 
 
+def check_scalar_designs(arm: ArmDesign, body: SwimBody, fluid: Fluid) -> None:
+    """One design each (scalar leaves), valid where concrete; ValueError naming the object."""
+    if jnp.ndim(arm.a) != 0:
+        raise ValueError(f"arm: scalar leaves expected (a has shape {jnp.shape(arm.a)})")
+    for name, obj in (("arm", arm), ("body", body), ("fluid", fluid)):
+        validate_if_concrete(name, obj)
+
+
 def swim_simulate(
     left,
     right,

@@ -24,7 +24,6 @@ the designs outside the envelope masked, for a fixed stroke.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import jax
@@ -33,13 +32,18 @@ import numpy as np
 import optax
 
 from ojax.design import ArmDesign, Array, Fluid
-from ojax.swim._checks import check_finite, check_int, check_real, is_concrete
+from ojax.swim._checks import (
+    check_finite,
+    check_int,
+    check_static_reals,
+    check_steps_per_period,
+)
 from ojax.swim.body import SwimBody
 from ojax.swim.selfprop import (
     SwimConfig,
+    check_scalar_designs,
     periodic_orbit,
     startup_momentum,
-    validate_if_concrete,
 )
 from ojax.swim.selfprop_kin import cycle_kinematics
 from ojax.swim.selfprop_opt import SwimOptConfig, swim_objective
@@ -220,17 +224,9 @@ def _config(base, period, dt, steps, lr, reg, n_cycles, newton_steps, m):
             f"base must be (2K+1, 3) Fourier coefficients, got shape {jnp.shape(base)}"
         ) from None
     check_finite("base", base, " (Fourier coefficients of shape (2K+1, 3))")
-    vals = {}
-    for name, v, strict in (("period", period, True), ("lr", lr, True), ("reg", reg, False)):
-        if not is_concrete(v):
-            raise ValueError(f"{name} must be a concrete number (static), not traced")
-        vals[name] = check_real(name, v, 0, strict=strict)
-    dt = vals["period"] / 32 if dt is None else dt
-    dt = check_real("dt", dt, 0, strict=True)
-    if dt is None or dt > vals["period"]:
-        raise ValueError(f"dt must be a concrete number in (0, period] s, got {dt}")
+    vals = check_static_reals(("period", period, True), ("lr", lr, True), ("reg", reg, False))
     return SwimOptConfig(
-        K=K, period=vals["period"], steps=max(1, math.ceil(vals["period"] / dt - 1e-9)),
+        K=K, period=vals["period"], steps=check_steps_per_period(vals["period"], dt, 32),
         n_cycles=check_int("n_cycles", n_cycles, 1),
         newton_steps=check_int("newton_steps", newton_steps, 1),
         adam_steps=check_int("steps", steps, 1), lbfgs_steps=0, lr=vals["lr"], reg=vals["reg"],
@@ -242,10 +238,7 @@ def _designs(arm, body, fluid):
     arm = ArmDesign() if arm is None else arm
     body = SwimBody() if body is None else body
     fluid = Fluid() if fluid is None else fluid
-    if jnp.ndim(arm.a) != 0:
-        raise ValueError(f"arm: scalar leaves expected (a has shape {jnp.shape(arm.a)})")
-    for name, obj in (("arm", arm), ("body", body), ("fluid", fluid)):
-        validate_if_concrete(name, obj)
+    check_scalar_designs(arm, body, fluid)
     return arm, body, fluid
 
 

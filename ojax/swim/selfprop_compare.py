@@ -9,6 +9,10 @@
 Every stroke is evaluated as the same 100 joint samples per period that MJX plays
 (:func:`ojax.mjx.gait_reference`): through :func:`ojax.swim_simulate` (cruising speed,
 cost of transport, work, the fixed-body impulse) and through :func:`ojax.swim_rollout`.
+
+:func:`stroke_contacts` checks strokes (one for both arms, or a left/right pair) for
+contacts of the arms with the body, each other, the legs and the ground: MJX collision
+(:func:`ojax.check_contacts`) at samples of one period.
 """
 
 from __future__ import annotations
@@ -19,6 +23,8 @@ import jax
 import numpy as np
 
 from ojax.design import ArmDesign, Fluid
+from ojax.mjx.contact import check_contacts
+from ojax.mjx.mjcf import CATEGORIES
 from ojax.mjx.rollout import SwimRollout, swim_rollout
 from ojax.swim.body import SwimBody
 from ojax.swim.gait import plan_gait
@@ -189,4 +195,110 @@ def compare_swim_strokes(
     )
 
 
-__all__ = ["STROKES", "SwimComparison", "compare_swim_strokes"]
+class StrokeContacts(NamedTuple):
+    """Result of :func:`stroke_contacts`; one row per stroke (SI).
+
+    Attributes:
+        names: the strokes' names, in the order given.
+        contact_free: (S,) no category's distance below the clearance at any sample.
+        distance: (S, 4) the least signed distance (m) over the period's samples (both
+            arms' strokes of a pair) per category of :data:`ojax.mjx.mjcf.CATEGORIES`
+            (arm_body, arm_arm, arm_leg, arm_ground), clipped to the margin: < 0 a
+            penetration, the margin itself "at least the margin".
+        samples: joint samples per period and stroke.
+        table: the check as a Markdown table (mm).
+    """
+
+    names: tuple
+    contact_free: np.ndarray
+    distance: np.ndarray
+    samples: int
+    table: str
+
+
+def _contact_table(names, free, dist) -> str:
+    head = "| stroke | contact-free | " + " | ".join(f"{c} (mm)" for c in CATEGORIES) + " |"
+    rows = [head, "|---|---|" + "---:|" * len(CATEGORIES)]
+    for k, name in enumerate(names):
+        d = " | ".join(f"{x * _MM:.2f}" for x in dist[k])
+        rows.append(f"| {name} | {'yes' if free[k] else 'no'} | {d} |")
+    return "\n".join(rows) + "\n"
+
+
+def stroke_contacts(
+    strokes: dict,
+    arm: ArmDesign | None = None,
+    crawl=None,
+    *,
+    m: int = 40,
+    period: float = DEFAULT_PERIOD,
+    clearance: float = 0.0,
+) -> StrokeContacts:
+    """Contact check of strokes over one period (MJX collision, one batched call).
+
+    Every stroke is sampled at the m times of :func:`ojax.time_grid` and each sample is
+    checked by :func:`ojax.check_contacts`, which sets both arms to the same joint angles
+    (mirror images). A pair (left, right) is checked as each arm's stroke on both arms:
+    every contact of an arm with the body, the legs or the ground is found; the arm-arm
+    distance is that of the mirrored configurations, not of the pair's two different
+    configurations.
+
+    Arguments:
+        strokes: name -> (2K+1, 3) Fourier coefficients (one stroke on both arms) or a
+            pair (left, right) of them (K may differ between strokes).
+        arm: :class:`~ojax.ArmDesign` (scalar leaves); default ``ArmDesign()``.
+        crawl: :class:`~ojax.CrawlDesign` (body and legs); default ``CrawlDesign()``.
+        m: samples per period, an integer >= 1 (all strokes' samples share one batch).
+        period: T (s), > 0.
+        clearance: a distance below it (m) counts as a contact, in [0, margin].
+
+    Returns:
+        :class:`StrokeContacts`.
+
+    Raises:
+        ValueError: naming ``strokes``, ``m`` or an argument of :func:`ojax.check_contacts`.
+
+    Example:
+        >>> import jax.numpy as jnp
+        >>> from ojax.swim.selfprop_compare import stroke_contacts
+        >>> c = jnp.zeros((3, 3)).at[1].set(0.5).at[2, 2].set(0.5)
+        >>> r = stroke_contacts({"small": c, "pair": (c, 0.5 * c)}, m=8)
+        >>> r.distance.shape, bool(r.contact_free[0])
+        ((2, 4), True)
+    """
+
+    arm = ArmDesign() if arm is None else arm
+    if not isinstance(strokes, dict) or not strokes:
+        raise ValueError("strokes must be a non-empty dict: name -> coefficients or a pair")
+    if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1:
+        raise ValueError(f"m (samples per period) must be an integer >= 1, got {m!r}")
+    t = time_grid(int(m), period)
+    names, rows, owner = tuple(strokes), [], []
+    for k, name in enumerate(names):
+        c = strokes[name]
+        pair = isinstance(c, tuple | list)
+        for coef in c if pair else (c,):
+            coef = np.asarray(coef, np.float64)
+            if coef.ndim != 2 or coef.shape[1] != 3 or coef.shape[0] % 2 != 1:
+                raise ValueError(
+                    f"strokes[{name!r}] must be (2K+1, 3) coefficients or a pair of them, "
+                    f"got shape {coef.shape}"
+                )
+            rows.append(np.asarray(evaluate(coef, t, arm, period).q, np.float64))
+            owner.append(k)
+    rep = check_contacts(np.concatenate(rows), arm, crawl, clearance=clearance)
+    dist = np.asarray(rep.distance, np.float64).reshape(len(rows), int(m), len(CATEGORIES))
+    per_row = dist.min(axis=1)
+    owner = np.asarray(owner)
+    least = np.stack([per_row[owner == k].min(axis=0) for k in range(len(names))])
+    free = np.all(least >= clearance, axis=1)
+    return StrokeContacts(names, free, least, int(m), _contact_table(names, free, least))
+
+
+__all__ = [
+    "STROKES",
+    "StrokeContacts",
+    "SwimComparison",
+    "compare_swim_strokes",
+    "stroke_contacts",
+]

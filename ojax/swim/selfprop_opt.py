@@ -24,19 +24,23 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 import optax
 
 from ojax.design import ArmDesign, Array, Fluid
-from ojax.swim._checks import check_int, check_real, is_concrete
+from ojax.swim._checks import (
+    check_int,
+    check_real,
+    check_static_reals,
+    check_steps_per_period,
+)
 from ojax.swim.body import G, SwimBody
 from ojax.swim.selfprop import (
     SwimConfig,
     SwimResult,
+    check_scalar_designs,
     periodic_orbit,
     simulate_core,
     startup_momentum,
-    validate_if_concrete,
 )
 from ojax.swim.selfprop_kin import cycle_kinematics
 from ojax.swim.trajectory import (
@@ -312,23 +316,13 @@ def optimize_swim_stroke(
     n_cycles = check_int("n_cycles", n_cycles, 1)
     newton_steps = check_int("newton_steps", newton_steps, 1)
     adam, lbfgs = _steps(steps)
-    vals = {}
-    for name, v, strict in (("period", period, True), ("reg", reg, False), ("lr", lr, True),
-                            ("gtol", gtol, False)):  # fmt: skip
-        if not is_concrete(v):
-            raise ValueError(f"{name} must be a concrete number (static), not traced")
-        vals[name] = check_real(name, v, 0, strict=strict)
-    dt = vals["period"] / 64 if dt is None else dt
-    dt = check_real("dt", dt, 0, strict=True)
-    if dt is None or dt > vals["period"]:
-        raise ValueError(f"dt must be a concrete number in (0, period] s, got {dt}")
-    if jnp.ndim(arm.a) != 0:
-        raise ValueError(f"arm: scalar leaves expected (a has shape {jnp.shape(arm.a)})")
-    for name, obj in (("arm", arm), ("body", body), ("fluid", fluid)):
-        validate_if_concrete(name, obj)
+    vals = check_static_reals(("period", period, True), ("reg", reg, False), ("lr", lr, True),
+                              ("gtol", gtol, False))  # fmt: skip
+    n_steps = check_steps_per_period(vals["period"], dt, 64)
+    check_scalar_designs(arm, body, fluid)
     cfg = SwimOptConfig(
-        K, vals["period"], max(1, int(np.ceil(vals["period"] / dt - 1e-9))), n_cycles,
-        newton_steps, adam, lbfgs, vals["lr"], vals["reg"], m, vals["gtol"],
+        K, vals["period"], n_steps, n_cycles, newton_steps, adam, lbfgs, vals["lr"],
+        vals["reg"], m, vals["gtol"],
     )  # fmt: skip
     coef0 = initial_coef(init, arm, K, vals["period"], key)
     if coef0.shape != (2 * K + 1, 3):

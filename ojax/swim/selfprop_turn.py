@@ -3,7 +3,7 @@
 The two arms run different smooth strokes (cL, cR), each (2K+1, 3) Fourier coefficients,
 and the self-propelled swimmer (:func:`ojax.swim_simulate`, its periodic orbit) gives the
 cruising state: mean surge u, sway v and yaw rate r per period. :func:`optimize_turn`
-maximizes
+maximizes the merit
 
     Phi = u / SPEED_SCALE - RATE_PENALTY ((r - r_t) / RATE_SCALE)^2
           - reg (R(cL) + R(cR)) / 2,
@@ -13,11 +13,25 @@ speed, as in :func:`ojax.optimize_swim_stroke`); with ``target_yaw_rate=None`` i
 maximizes the yaw rate instead, Phi = r / RATE_SCALE - reg (R(cL) + R(cR)) / 2 (the
 largest reachable yaw rate; the speed then is whatever that turn leaves).
 
-Seed: every arm blends the base stroke c with its time reversal
+A target is reached by continuation from straight swimming: both arms start at the base
+stroke c (the straight speed optimum, r = 0), and Adam over both arms' full coefficients
+maximizes, at iteration k of N,
+
+    Phi_k = u / SPEED_SCALE - w_k ((r - r_k) / RATE_SCALE)^2 - reg (R(cL) + R(cR)) / 2,
+
+the target r_k moving linearly from the seed's yaw rate to r_t over the first ``ramp`` N
+iterations, then the weight w_k growing geometrically from ``penalty_start`` to
+RATE_PENALTY over the rest; the learning rate decays geometrically to ``lr_decay`` lr.
+The iterate so follows the speed / yaw-rate trade-off from its fastest end (each
+iterate's target close to the last one's) instead of jumping to a slow stroke that
+happens to turn at r_t. The best iterate by the merit Phi is kept.
+
+Seed of the largest yaw rate: every arm blends the base stroke c with its time reversal
 (:func:`~ojax.swim.selfprop_path.blend_strokes`), on a grid of (beta_L, beta_R) in
-[0, 1]^2; the grid point with the best Phi seeds Adam over both arms' full coefficients
-(a fixed number of steps in ``lax.scan``, bounded; the best iterate kept). Several
-targets run as one batch (``vmap``), one compiled program.
+[0, 1]^2; the grid point with the best Phi seeds Adam (a fixed number of steps in
+``lax.scan``, bounded; the best iterate kept). The grid's (0, 0) point, the base stroke on
+both arms, gives the straight speed. Several targets run as one batch (``vmap``), one
+compiled program.
 
 Positive r turns the robot to the left (psi grows, counter-clockwise seen from above);
 swapping the arms' strokes flips the sign (the arms are mirror images).
@@ -34,9 +48,21 @@ import numpy as np
 import optax
 
 from ojax.design import ArmDesign, Array, Fluid
-from ojax.swim._checks import check_finite, check_int, check_real, is_concrete
+from ojax.swim._checks import (
+    check_finite,
+    check_int,
+    check_real,
+    check_static_reals,
+    check_steps_per_period,
+    is_concrete,
+)
 from ojax.swim.body import SwimBody
-from ojax.swim.selfprop import SwimConfig, periodic_orbit, startup_momentum, validate_if_concrete
+from ojax.swim.selfprop import (
+    SwimConfig,
+    check_scalar_designs,
+    periodic_orbit,
+    startup_momentum,
+)
 from ojax.swim.selfprop_kin import cycle_kinematics
 from ojax.swim.selfprop_opt import SPEED_SCALE, smoothness
 from ojax.swim.selfprop_path import blend_strokes
@@ -51,6 +77,14 @@ RATE_PENALTY = 10.0
 RATE_TOL = math.radians(0.5)
 #: Default target of :func:`optimize_turn` (rad/s): 20 deg/s, to the left.
 DEFAULT_TARGET = math.radians(20.0)
+#: Default fraction of the Adam iterations over which the target moves from the seed's
+#: yaw rate to r_t.
+RAMP = 0.4
+#: Default weight of the squared yaw-rate error while the target moves (it grows to
+#: RATE_PENALTY afterwards).
+PENALTY_START = 0.3
+#: Default ratio of the last to the first learning rate (geometric decay).
+LR_DECAY = 0.1
 
 
 class TurnConfig(NamedTuple):
@@ -65,6 +99,9 @@ class TurnConfig(NamedTuple):
     reg: float = DEFAULT_REG
     m: int = 32
     grid: int = 5
+    ramp: float = RAMP
+    penalty_start: float = PENALTY_START
+    lr_decay: float = LR_DECAY
 
 
 class TurnResult(NamedTuple):
@@ -81,8 +118,9 @@ class TurnResult(NamedTuple):
         turning_radius: () |(u, v)| / |r| (m), inf where r = 0.
         straight_speed: () cruising speed of the base stroke on both arms (m/s).
         speed_loss: () 1 - u / straight_speed.
-        seed: (2,) the (beta_L, beta_R) blend of the seed.
-        objective: () Phi at the result; init_objective: () Phi at the seed.
+        seed: (2,) the (beta_L, beta_R) blend of the seed: (0, 0), the base stroke on
+            both arms, for a target; the best blend grid point for the largest yaw rate.
+        objective: () the merit Phi at the result; init_objective: () Phi at the seed.
         residual: () the periodic orbit's relative residual.
         converged: () the orbit converged, everything finite and, for a target,
             |r - r_t| <= ``rate_tol``.
@@ -135,14 +173,18 @@ def turn_score(u, r, weights, reg_term):
     )
 
 
+def _reg_term(left, right, arm, cfg: TurnConfig):
+    R = 0.5 * (smoothness(left, arm, cfg.period, cfg.m) + smoothness(right, arm, cfg.period, cfg.m))
+    return cfg.reg * R
+
+
 def turn_objective(left, right, arm, body, fluid, weights, guess, cfg: TurnConfig):
     """Phi of the stroke pair (module docstring) and (pi*, u, v, r, residual).
 
     An orbit that is not reached (residual above the swimmer's tolerance) scores -inf.
     """
     pi, u, v, r, res = turn_state(left, right, arm, body, fluid, guess, cfg)
-    R = 0.5 * (smoothness(left, arm, cfg.period, cfg.m) + smoothness(right, arm, cfg.period, cfg.m))
-    phi = turn_score(u, r, weights, cfg.reg * R)
+    phi = turn_score(u, r, weights, _reg_term(left, right, arm, cfg))
     phi = jnp.where(res <= _swim_cfg(cfg).tol, phi, -jnp.inf)
     return phi, (pi, u, v, r, res)
 
@@ -161,8 +203,7 @@ def _grid_states(base, arm, body, fluid, cfg: TurnConfig):
     def one(cl, cr):
         g = jax.lax.stop_gradient(_startup(cl, cr, arm, body, fluid, cfg))
         st = turn_state(cl, cr, arm, body, fluid, g, cfg)
-        R = 0.5 * (smoothness(cl, arm, cfg.period, cfg.m) + smoothness(cr, arm, cfg.period, cfg.m))
-        return st + (cfg.reg * R,)
+        return st + (_reg_term(cl, cr, arm, cfg),)
 
     return (betas,) + jax.vmap(one)(lefts, rights)
 
@@ -170,39 +211,59 @@ def _grid_states(base, arm, body, fluid, cfg: TurnConfig):
 def _optimize_one(base, weights, grid, arm, body, fluid, cfg: TurnConfig, rate_tol):
     betas, pis, us, vs, rs, ress, regs = grid
     tol = _swim_cfg(cfg).tol
+    maximized = weights[2] > 0
     scores = jnp.where(ress <= tol, turn_score(us, rs, weights, regs), -jnp.inf)
     scores = jnp.where(jnp.isfinite(scores), scores, -jnp.inf)
-    i = jnp.argmax(scores)
+    # a target starts from straight swimming (the grid's (0, 0) point); the largest yaw
+    # rate from the best blend
+    i = jnp.where(maximized, jnp.argmax(scores), 0)
     seed = betas[i]
     cl0, cr0 = blend_strokes(base, seed[None])
     x0 = jnp.stack([cl0[0], cr0[0]])
     guess0 = pis[i]
+    r0 = rs[i]
+    n = cfg.adam_steps
+    n_ramp = max(1, min(n, round(cfg.ramp * n)))
+    w0 = jnp.asarray(cfg.penalty_start, base.dtype)
 
-    def loss(x, guess):
-        phi, aux = turn_objective(x[0], x[1], arm, body, fluid, weights, guess, cfg)
-        return -phi, aux
+    def loss(x, guess, w):
+        pi, u, vv, r, res = turn_state(x[0], x[1], arm, body, fluid, guess, cfg)
+        reg = _reg_term(x[0], x[1], arm, cfg)
+        ok = res <= tol
+        phi = jnp.where(ok, turn_score(u, r, w, reg), -jnp.inf)
+        merit = jnp.where(ok, turn_score(u, r, weights, reg), -jnp.inf)
+        return -phi, (pi, u, vv, r, res, merit)
 
     vg = jax.value_and_grad(loss, has_aux=True)
     adam = optax.adam(cfg.lr)
+    # the learning rate of a target decays geometrically to lr_decay lr; a maximized yaw
+    # rate keeps lr
+    decay = jnp.where(maximized, 1.0, cfg.lr_decay).astype(base.dtype)
 
-    def step(carry, _):
+    def step(carry, k):
         x, st, guess, best = carry
-        (v, aux), g = vg(x, guess)
+        # the continuation: the target moves from r0 to r_t, then the penalty stiffens
+        a = jnp.minimum(1.0, (k + 1) / n_ramp).astype(base.dtype)
+        b = jnp.clip((k + 1 - n_ramp) / max(1, n - n_ramp), 0.0, 1.0).astype(base.dtype)
+        w_p = jnp.where(weights[1] > 0, w0 * (weights[1] / w0) ** b, 0.0)
+        w = jnp.stack([weights[0], w_p, weights[2], r0 + a * (weights[3] - r0)])
+        (_, aux), g = vg(x, guess, w)
+        v = -aux[5]
         better = v < best[1]  # NaN never wins
-        cand = (x, v, aux[1:])  # (u, v, r, residual) of the iterate
-        best = jax.tree_util.tree_map(lambda a, b: jnp.where(better, a, b), cand, best)
+        cand = (x, v, aux[1:5])  # (u, v, r, residual) of the iterate
+        best = jax.tree_util.tree_map(lambda p, q: jnp.where(better, p, q), cand, best)
         ok = jnp.all(jnp.isfinite(aux[0])) & (aux[4] <= tol)
         guess = jnp.where(ok, jax.lax.stop_gradient(aux[0]), guess)
         g = jnp.where(jnp.isfinite(g), g, 0.0)
         u, st = adam.update(g, st, x)
+        u = u * decay ** (k / max(1, n - 1)).astype(base.dtype)
         return (optax.apply_updates(x, u), st, guess, best), -v
 
     inf = jnp.asarray(jnp.inf, base.dtype)
     zero = jnp.zeros((), base.dtype)
     init = (x0, adam.init(x0), guess0, (x0, inf, (zero, zero, zero, inf)))
-    (_, _, _, (x, v, (u, vv, r, res))), hist = jax.lax.scan(step, init, None, length=cfg.adam_steps)
+    (_, _, _, (x, v, (u, vv, r, res))), hist = jax.lax.scan(step, init, jnp.arange(n))
     phi = -v
-    maximized = weights[2] > 0
     target = jnp.where(maximized, r, weights[3])
     ok = jnp.isfinite(phi) & jnp.all(jnp.isfinite(x)) & (res <= tol)
     hit = maximized | (jnp.abs(r - target) <= rate_tol)
@@ -257,6 +318,9 @@ def optimize_turn(
     grid: int = 5,
     m: int = 32,
     rate_tol: float = RATE_TOL,
+    ramp: float = RAMP,
+    penalty_start: float = PENALTY_START,
+    lr_decay: float = LR_DECAY,
 ) -> TurnResult:
     """A pair of strokes that turns at a target yaw rate with the least loss of speed.
 
@@ -271,13 +335,18 @@ def optimize_turn(
         body, fluid: :class:`~ojax.SwimBody`, :class:`~ojax.Fluid` (defaults).
         K: harmonics of the default base, an integer >= 1 (unused with ``base``).
         period: T (s), > 0.
-        steps: Adam iterations, an integer >= 1; lr: its learning rate, > 0.
+        steps: Adam iterations, an integer >= 1; lr: its first learning rate, > 0.
         reg: smoothness weight, finite and >= 0.
         dt: Runge-Kutta step bound (s), default ``period / 32``.
         n_cycles, newton_steps: of each periodic orbit (:func:`ojax.swim_simulate`).
         grid: blend grid points per arm of the seed, an integer >= 2.
         m: samples of the smoothness, an integer >= 4K+4.
         rate_tol: ``converged`` bound on |r - r_t| (rad/s), finite and > 0.
+        ramp: fraction of the iterations over which a target moves from the seed's yaw
+            rate to r_t, in (0, 1].
+        penalty_start: weight of the squared yaw-rate error (in RATE_SCALE units) while
+            the target moves, in (0, RATE_PENALTY]; it grows to RATE_PENALTY afterwards.
+        lr_decay: ratio of the last to the first learning rate, in (0, 1].
 
     Returns:
         :class:`TurnResult` (a leading batch axis for a sequence of targets). An
@@ -286,8 +355,9 @@ def optimize_turn(
     Raises:
         ValueError: naming the argument out of range (``target_yaw_rate``, ``base``,
             ``K``, ``period``, ``steps``, ``lr``, ``reg``, ``dt``, ``n_cycles``,
-            ``newton_steps``, ``grid``, ``m``, ``rate_tol``) or an ``arm``, ``body`` or
-            ``fluid`` that fails its ``validate()``.
+            ``newton_steps``, ``grid``, ``m``, ``rate_tol``, ``ramp``, ``penalty_start``,
+            ``lr_decay``) or an ``arm``, ``body`` or ``fluid`` that fails its
+            ``validate()``.
 
     Example:
         >>> import math, ojax
@@ -313,24 +383,21 @@ def optimize_turn(
             raise ValueError(f"{name} must be a concrete number (rad/s), not traced")
         v = check_real(name + " (rad/s)", t)
         weights.append((1.0, RATE_PENALTY, 0.0, v))
-    vals = {}
-    for name, v, strict in (("period", period, True), ("lr", lr, True), ("reg", reg, False),
-                            ("rate_tol", rate_tol, True)):  # fmt: skip
+    vals = check_static_reals(("period", period, True), ("lr", lr, True), ("reg", reg, False),
+                              ("rate_tol", rate_tol, True))  # fmt: skip
+    for name, v, hi in (("ramp", ramp, 1.0), ("penalty_start", penalty_start, RATE_PENALTY),
+                        ("lr_decay", lr_decay, 1.0)):  # fmt: skip
         if not is_concrete(v):
             raise ValueError(f"{name} must be a concrete number (static), not traced")
-        vals[name] = check_real(name, v, 0, strict=strict)
-    dt = vals["period"] / 32 if dt is None else dt
-    dt = check_real("dt", dt, 0, strict=True)
-    if dt is None or dt > vals["period"]:
-        raise ValueError(f"dt must be a concrete number in (0, period] s, got {dt}")
+        vals[name] = check_real(name, v, 0, strict=True)
+        if vals[name] > hi:
+            raise ValueError(f"{name} must lie in (0, {hi}], got {v}")
+    n_steps = check_steps_per_period(vals["period"], dt, 32)
     steps = check_int("steps", steps, 1)
     n_cycles = check_int("n_cycles", n_cycles, 1)
     newton_steps = check_int("newton_steps", newton_steps, 1)
     grid = check_int("grid (blend points per arm)", grid, 2)
-    if jnp.ndim(arm.a) != 0:
-        raise ValueError(f"arm: scalar leaves expected (a has shape {jnp.shape(arm.a)})")
-    for name, obj in (("arm", arm), ("body", body), ("fluid", fluid)):
-        validate_if_concrete(name, obj)
+    check_scalar_designs(arm, body, fluid)
     if base is None:
         K = check_int("K (harmonics)", K, 1)
         base = initial_coef(None, arm, K, vals["period"])
@@ -344,8 +411,9 @@ def optimize_turn(
         check_finite("base", base, " (Fourier coefficients of shape (2K+1, 3))")
     m = check_int("m (samples per cycle)", m, 4 * K + 4)
     cfg = TurnConfig(
-        vals["period"], max(1, math.ceil(vals["period"] / dt - 1e-9)), n_cycles, newton_steps,
-        steps, vals["lr"], vals["reg"], m, grid,
+        vals["period"], n_steps, n_cycles, newton_steps,
+        steps, vals["lr"], vals["reg"], m, grid, vals["ramp"], vals["penalty_start"],
+        vals["lr_decay"],
     )  # fmt: skip
     dtype = jnp.result_type(base, arm.q_min, float)
     w = jnp.asarray(weights, dtype)
@@ -367,6 +435,9 @@ def max_yaw_rate(arm: ArmDesign | None = None, **kwargs) -> TurnResult:
 
 __all__ = [
     "DEFAULT_TARGET",
+    "LR_DECAY",
+    "PENALTY_START",
+    "RAMP",
     "RATE_PENALTY",
     "RATE_SCALE",
     "RATE_TOL",

@@ -32,7 +32,9 @@ def test_reproduce_quick_writes_every_result(tmp_path):
     # ojax gait: its JSON is plan_gait's (float32 in the command, float64 here)
     g = json.loads((out / "gait" / "gait.json").read_text())
     plan = ojax_api.plan_gait(n=g["n"])
-    np.testing.assert_allclose(g["thrust_strength_mm3"], float(plan.thrust.strength) * 1e9, rtol=1e-4)
+    np.testing.assert_allclose(
+        g["thrust_strength_mm3"], float(plan.thrust.strength) * 1e9, rtol=1e-4
+    )
     np.testing.assert_allclose(g["net_strength_mm3"], float(plan.net_strength) * 1e9, rtol=1e-4)
     assert g["thrust_nodes"] == int(plan.thrust.length)
     assert (out / "gait" / "fig_swimming_gait.png").stat().st_size > 10_000

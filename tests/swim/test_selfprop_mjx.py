@@ -1,5 +1,6 @@
 """The self-propelled swimmer against MuJoCo: the arms' mass layout, the same arm motion in
-C MuJoCo, and the four strokes of the comparison against the MJX rollout (``swim_rollout``).
+C MuJoCo, the four strokes of the comparison against the MJX rollout (``swim_rollout``), and
+the contact check of strokes over a period (``stroke_contacts``) against C MuJoCo's distances.
 
 The model is set up as MJX swims (the robot's total mass read from the MuJoCo model, the
 MJX body drag C_BODY pi R^2 along x, no added mass). The strokes are those of
@@ -17,8 +18,10 @@ import pytest
 import ojax
 from ojax.mjx import robot_mjcf
 from ojax.mjx.arm_mjcf import slide_exact
-from ojax.mjx.mjcf import BODY_RADIUS
+from ojax.mjx.contact import _category_of
+from ojax.mjx.mjcf import BODY_RADIUS, CATEGORIES
 from ojax.mjx.rollout import C_BODY
+from ojax.swim.selfprop_compare import stroke_contacts
 from ojax.swim.selfprop_kin import arm_mass_points, mount_frames
 
 ARM = ojax.ArmDesign.create(dtype=np.float64)
@@ -175,3 +178,44 @@ def test_speeds_agree_with_the_mjx_rollout(comparison):
     assert c.model.pose.shape == (4, 8 * 200 + 1, 3)
     # the fixed-body impulse: the impulse optimum has the largest (it maximizes it)
     assert int(np.argmax(c.fixed_impulse)) == 1
+
+
+def _c_least_distances(coef, m, margin=0.02):
+    """(4,) least signed distance per category over m samples of a stroke on both arms, by
+    C MuJoCo's mj_geomDistance on the contact pairs of the full model (reference)."""
+    full = mujoco.MjModel.from_xml_string(robot_mjcf(ARM, mode="full", margin=margin))
+    d = mujoco.MjData(full)
+    out = np.full(len(CATEGORIES), margin)
+    q = np.asarray(ojax.evaluate_trajectory(coef, ojax.time_grid(m), ARM).q)
+    for qk in q:
+        for s in "LR":
+            for i in range(3):
+                d.qpos[full.jnt_qposadr[full.joint(f"q{i}_{s}").id]] = qk[i]
+                d.qpos[full.jnt_qposadr[full.joint(f"s{i}_{s}").id]] = slide_exact(qk[i], ARM)
+        mujoco.mj_kinematics(full, d)
+        for g1, g2 in zip(full.pair_geom1, full.pair_geom2, strict=True):
+            c = _category_of(full, int(g1), int(g2))
+            if c >= 0:
+                dist = mujoco.mj_geomDistance(full, d, int(g1), int(g2), margin, None)
+                out[c] = min(out[c], dist)
+    return out
+
+
+def test_stroke_contacts_agree_with_c_mujoco():
+    """The speed optimum on both arms: its paddles pass through each other (arm-arm), clear
+    of body, legs and ground, as C MuJoCo finds at the same samples; a pair's least distances
+    are the smaller of its two strokes' (one MJX batch)."""
+    m = 20
+    r = stroke_contacts({"speed": STROKES[1], "impulse": STROKES[0],
+                         "pair": (STROKES[1], STROKES[0])}, ARM, m=m)  # fmt: skip
+    ref = _c_least_distances(STROKES[1], m)
+    D = r.distance[0]
+    np.testing.assert_array_equal(D < 0, ref < 0)  # the collision flags agree
+    # arm-body (links, towers) and arm-arm (the plates' penetration) to 0.2 mm; MJX reads a
+    # separated plate's gap (to a leg: 18 mm) as the margin (check_contacts' contract)
+    np.testing.assert_allclose(D[:2], ref[:2], atol=2e-4)
+    assert np.all(D[2:] >= ref[2:] - 2e-4) and np.all(ref[2:] > 0)
+    assert D[CATEGORIES.index("arm_arm")] < -0.01 and D[CATEGORIES.index("arm_body")] > 0
+    assert not bool(r.contact_free[0])
+    np.testing.assert_array_equal(r.distance[2], np.minimum(r.distance[0], r.distance[1]))
+    assert r.samples == m and len(r.table.strip().splitlines()) == 5

@@ -2,8 +2,9 @@
 
 Turning: mirror symmetry (swapping the arms' strokes flips yaw rate and sway and keeps the
 surge, in the model and through the whole optimizer), the optimizer's reported state
-against an independent :func:`ojax.swim_simulate` run of its strokes, an unreachable
-target flagged (never NaN), bad input. Co-design: the projection onto box and envelope
+against an independent :func:`ojax.swim_simulate` run of its strokes, the optimized turn
+at least as fast as a simple one (one arm's stroke weakened, to the same yaw rate by
+Brent's method), an unreachable target flagged (never NaN), bad input. Co-design: the projection onto box and envelope
 against SciPy's SLSQP, the box's designs feasible, bad input. One compiled optimizer batch
 (three targets) serves the turning tests.
 """
@@ -14,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.optimize import minimize
+from scipy.optimize import brentq, minimize
 
 import ojax
 from ojax.swim.arm_sweep import arm_design_feasible
@@ -39,7 +40,9 @@ C1[1] = [1.1, -1.0, 0.5]
 C1[2] = [-0.6, 0.9, 0.8]
 C2 = C1 + 0.3 * _rng.normal(size=(3, 3))
 KW = dict(base=C1, steps=40, lr=0.05, grid=2, dt=1 / 16, m=8, newton_steps=5, n_cycles=2)
-TARGETS = [0.3, -0.3, 50.0]  # rad/s; 50 rad/s (2900 deg/s) is out of reach
+# rad/s; 50 rad/s (2900 deg/s) is out of reach; 0.1 rad/s (5.7 deg/s) a weaker left arm
+# reaches (0.25 rad/s at rest)
+TARGETS = [0.3, -0.3, 50.0, 0.1]
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +63,7 @@ def test_swapping_the_strokes_mirrors_the_turn():
 
 def test_the_optimizer_is_mirror_symmetric_and_reaches_its_targets(turns):
     t = turns
-    assert t.left.shape == (3, 3, 3)
+    assert t.left.shape == (len(TARGETS), 3, 3)
     np.testing.assert_allclose(np.asarray(t.left[0]), np.asarray(t.right[1]), atol=1e-9)
     np.testing.assert_allclose(np.asarray(t.right[0]), np.asarray(t.left[1]), atol=1e-9)
     np.testing.assert_allclose(float(t.yaw_rate[1]), -float(t.yaw_rate[0]), rtol=1e-8)
@@ -82,6 +85,26 @@ def test_the_reported_turn_is_swim_simulates(turns):
     assert float(turns.turning_radius[0]) == pytest.approx(R, rel=1e-4)
 
 
+def test_the_turn_is_at_least_as_fast_as_one_weaker_arm(turns):
+    """The simple turn: the left arm's harmonics scaled by s in [0, 1] (the right arm's
+    stroke the base), s from Brent's method on swim_simulate's yaw rate = the optimizer's."""
+    r_opt, u_opt = float(turns.yaw_rate[3]), float(turns.cruise_speed[3])
+    assert bool(turns.converged[3])
+
+    def simple(s):
+        c = C1.copy()
+        c[1:] *= s
+        return ojax.swim_simulate(c, C1, ARM, BODY, FL, n_cycles=2, dt=1 / 16, newton_steps=8)
+
+    s = brentq(lambda s: float(simple(s).yaw_rate) - r_opt, 0.0, 1.0, xtol=1e-8)
+    ref = simple(s)
+    assert bool(ref.converged) and float(ref.yaw_rate) == pytest.approx(r_opt, rel=1e-6)
+    # the straight stroke swims faster, and the turn keeps more of it than the simple one
+    u_straight = float(simple(1.0).cruise_speed)
+    assert float(ref.cruise_speed) < u_opt < u_straight
+    np.testing.assert_allclose(float(turns.straight_speed[3]), u_straight, rtol=1e-6)
+
+
 def test_an_unreachable_target_is_flagged_not_nan(turns):
     assert not bool(turns.converged[2])
     for field in turns._fields:
@@ -101,6 +124,9 @@ def test_an_unreachable_target_is_flagged_not_nan(turns):
         (dict(grid=1), "grid"),
         (dict(lr=-1.0), "lr"),
         (dict(rate_tol=0.0), "rate_tol"),
+        (dict(ramp=0.0), "ramp"),
+        (dict(penalty_start=20.0), "penalty_start"),
+        (dict(lr_decay=1.5), "lr_decay"),
         (dict(dt=2.0), "dt"),
         (dict(fluid=ojax.Fluid.create(C_d=-1.0)), "C_d"),
     ],
