@@ -6,12 +6,16 @@ from pathlib import Path
 # Compilation, not execution, dominates the suite's time: its programs are small. XLA's
 # optimizing passes and its CPU fusion emitters (the MLIR code generator; the classic
 # LLVM IR emitter compiles about twice as fast) change neither results' meaning nor the
-# references' tolerances, so the tests compile without them; the console-script subprocesses
-# inherit XLA_FLAGS (tests/cli/console.py). OJAX_TEST_XLA_OPT=1 compiles as a user's run does.
+# references' tolerances, so the tests compile without them, and each program's machine code
+# is generated in one piece (XLA splits it for parallel code generation by default, which two
+# test processes on two cores do not use: about 6 % of the suite's time). The console-script
+# subprocesses inherit XLA_FLAGS (tests/cli/console.py). OJAX_TEST_XLA_OPT=1 compiles as a
+# user's run does.
 _FAST_COMPILE = os.environ.get("OJAX_TEST_XLA_OPT", "0") != "1"
 if _FAST_COMPILE:  # before JAX's backend starts: XLA reads its flags once
     os.environ["XLA_FLAGS"] = (
-        os.environ.get("XLA_FLAGS", "") + " --xla_cpu_use_fusion_emitters=false"
+        os.environ.get("XLA_FLAGS", "")
+        + " --xla_cpu_use_fusion_emitters=false --xla_cpu_parallel_codegen_split_count=1"
     ).strip()
 
 import jax  # noqa: E402
