@@ -139,16 +139,21 @@ def run(out: Path, quick: bool = False) -> dict:
               f"| {t['sway_speed_m_s'] * MM:.1f} | {t['turning_radius_m'] * MM:.1f} "
               f"| {t['speed_loss']:.3f} | {t['converged']} |")  # fmt: skip
 
-    note(PROG, f"path following: a square of {S['path_side'] * MM:.0f} mm sides ...")
-    t0 = time.perf_counter()
-    path = follow_path(
-        base, square_course(S["path_side"]), arm, body, fluid, speed=S["path_speed"],
-        steps=S["path_steps"], adam_steps=S["path_adam"], stages=S["path_stages"],
-    )  # fmt: skip
-    jax.block_until_ready(path)
-    timings["path"] = time.perf_counter() - t0
-    print(f"path following: RMS error {_f(path.rms_error) * MM:.1f} mm, max {_f(path.max_error) * MM:.1f} mm, "
-          f"waypoints {np.round(np.asarray(path.waypoint_error) * MM, 1).tolist()} mm")  # fmt: skip
+    def follow(what, key, course, adam_steps, stages):
+        note(PROG, f"path following: {what} ...")
+        t0 = time.perf_counter()
+        p = follow_path(
+            base, course, arm, body, fluid, speed=S["path_speed"], steps=S["path_steps"],
+            adam_steps=adam_steps, stages=stages,
+        )  # fmt: skip
+        jax.block_until_ready(p)
+        timings[key] = time.perf_counter() - t0
+        print(f"{what}: RMS error {_f(p.rms_error) * MM:.1f} mm, max {_f(p.max_error) * MM:.1f} mm, "
+              f"waypoints {np.round(np.asarray(p.waypoint_error, np.float64) * MM, 1).tolist()} mm")  # fmt: skip
+        return p
+
+    square = f"a square of {S['path_side'] * MM:.0f} mm sides"
+    path = follow(square, "path", square_course(S["path_side"]), S["path_adam"], S["path_stages"])
 
     def path_metrics(p, course):
         return {
@@ -164,16 +169,10 @@ def run(out: Path, quick: bool = False) -> dict:
 
     eight = None
     if S["eight"]:
-        note(PROG, f"path following: a figure eight of {S['eight_size'] * MM:.0f} mm ...")
-        t0 = time.perf_counter()
-        eight = follow_path(
-            base, figure_eight_course(S["eight_size"]), arm, body, fluid, speed=S["path_speed"],
-            steps=S["path_steps"], adam_steps=S["eight_adam"], stages=S["eight_stages"],
+        eight = follow(
+            f"a figure eight of {S['eight_size'] * MM:.0f} mm", "figure_eight",
+            figure_eight_course(S["eight_size"]), S["eight_adam"], S["eight_stages"],
         )  # fmt: skip
-        jax.block_until_ready(eight)
-        timings["figure_eight"] = time.perf_counter() - t0
-        print(f"figure eight: RMS error {_f(eight.rms_error) * MM:.1f} mm, "
-              f"max {_f(eight.max_error) * MM:.1f} mm")  # fmt: skip
 
     contacts = None
     if S["contacts"]:
