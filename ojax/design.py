@@ -200,6 +200,25 @@ ARM_DEFAULTS = arm_defaults(_N_DEFAULT)
 _BY_N_FIELDS = ("theta_int", "q_max")
 
 
+def field_values(obj, skip: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    """The dataclass fields of a design (``skip`` left out) as float64 arrays, for
+    ``validate()``: ValueError naming the field if it is traced or not finite."""
+    vals = {}
+    for f in dataclasses.fields(obj):
+        if f.name in skip:
+            continue
+        try:
+            v = np.asarray(getattr(obj, f.name), dtype=np.float64)
+        except TypeError as e:  # tracers
+            raise ValueError(
+                f"{f.name}: validate() runs outside jit on concrete values ({e})"
+            ) from None
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"{f.name} must be finite, got {v}")
+        vals[f.name] = v
+    return vals
+
+
 class _ByN:
     """Marker default of the fields in ``_BY_N_FIELDS``, replaced at construction."""
 
@@ -308,18 +327,7 @@ class ArmDesign(_Leaves):
         """
         if not isinstance(self.n, int | np.integer) or self.n < 3:
             raise ValueError(f"n (polygon sides) must be an integer >= 3, got {self.n!r}")
-        vals = {}
-        for f in dataclasses.fields(self):
-            if f.name == "n":
-                continue
-            try:
-                vals[f.name] = np.asarray(getattr(self, f.name), dtype=np.float64)
-            except TypeError as e:  # tracers
-                raise ValueError(
-                    f"{f.name}: validate() runs outside jit on concrete values ({e})"
-                ) from None
-            if not np.all(np.isfinite(vals[f.name])):
-                raise ValueError(f"{f.name} must be finite, got {vals[f.name]}")
+        vals = field_values(self, skip=("n",))
         for name in ("a", "b", "L_s", "L_p", "plate_area"):
             if np.any(vals[name] <= 0):
                 raise ValueError(f"{name} must be > 0 (valid range (0, inf)), got {vals[name]}")
@@ -454,21 +462,13 @@ class CrawlDesign(_Leaves):
         (exclusive of 0). The envelope (Fig. 5) depends on the actuation range and is
         checked by :func:`ojax.crawl_envelope`, not here.
         """
-        for f in dataclasses.fields(self):
-            try:
-                v = np.asarray(getattr(self, f.name), dtype=np.float64)
-            except TypeError as e:  # tracers
-                raise ValueError(
-                    f"{f.name}: validate() runs outside jit on concrete values ({e})"
-                ) from None
-            if not np.all(np.isfinite(v)):
-                raise ValueError(f"{f.name} must be finite, got {v}")
-            if f.name in _CRAWL_LENGTHS or f.name == "mass":
+        for name, v in field_values(self).items():
+            if name in _CRAWL_LENGTHS or name == "mass":
                 if np.any(v <= 0):
-                    raise ValueError(f"{f.name} must be > 0 (valid range (0, inf)), got {v}")
+                    raise ValueError(f"{name} must be > 0 (valid range (0, inf)), got {v}")
             elif np.any(v <= MU_RANGE[0]) or np.any(v > MU_RANGE[1]):
                 raise ValueError(
-                    f"{f.name} must lie in ({MU_RANGE[0]}, {MU_RANGE[1]}] (friction coefficient), "
+                    f"{name} must lie in ({MU_RANGE[0]}, {MU_RANGE[1]}] (friction coefficient), "
                     f"got {v}"
                 )
         return self

@@ -34,7 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ojax.design import default_float
+from ojax.design import default_float, field_values
 from ojax.mjx.mjcf import BODY_RADIUS, MASS_FRACTIONS
 from ojax.mjx.rollout import C_BODY
 
@@ -233,21 +233,12 @@ class SwimBody:
         ``yaw_inertia`` > 0; drags, added masses and ``arm_mass`` >= 0; the arms lighter
         than the whole, ``2 arm_mass < mass``. The message names the field and its range.
         """
-        vals = {}
-        for f in dataclasses.fields(self):
-            try:
-                v = np.asarray(getattr(self, f.name), dtype=np.float64)
-            except TypeError as e:  # tracers
-                raise ValueError(
-                    f"{f.name}: validate() runs outside jit on concrete values ({e})"
-                ) from None
-            if not np.all(np.isfinite(v)):
-                raise ValueError(f"{f.name} must be finite, got {v}")
-            if f.name in _NONNEG and np.any(v < 0):
-                raise ValueError(f"{f.name} must be >= 0 (valid range [0, inf)), got {v}")
-            if f.name not in _NONNEG and np.any(v <= 0):
-                raise ValueError(f"{f.name} must be > 0 (valid range (0, inf)), got {v}")
-            vals[f.name] = v
+        vals = field_values(self)
+        for name, v in vals.items():
+            if name in _NONNEG and np.any(v < 0):
+                raise ValueError(f"{name} must be >= 0 (valid range [0, inf)), got {v}")
+            if name not in _NONNEG and np.any(v <= 0):
+                raise ValueError(f"{name} must be > 0 (valid range (0, inf)), got {v}")
         if np.any(2.0 * vals["arm_mass"] >= vals["mass"]):
             raise ValueError(
                 f"arm_mass must lie in [0, mass / 2) (two arms lighter than the robot), got "

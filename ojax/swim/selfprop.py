@@ -309,15 +309,19 @@ def _stroke(name: str, stroke, arm: ArmDesign, period: float):
             if np.any(qq < lo - 1e-9) or np.any(qq > hi + 1e-9):
                 raise ValueError(f"{name}.q must lie within [q_min, q_max] of the arm")
         return q, "samples", shape[0]
-    try:
-        n_harmonics(stroke)
-    except ValueError:
-        raise ValueError(
-            f"{name} must be (2K+1, 3) Fourier coefficients or a JointTrajectory, got "
-            f"shape {jnp.shape(stroke)}"
-        ) from None
-    check_finite(name, stroke, " (Fourier coefficients of shape (2K+1, 3))")
+    check_fourier(name, stroke, "(2K+1, 3) Fourier coefficients or a JointTrajectory")
     return stroke, "fourier", None
+
+
+def check_fourier(name: str, coef, what: str = "(2K+1, 3) Fourier coefficients") -> int:
+    """The harmonics K of a stroke ``coef`` of (2K+1, 3) Fourier coefficients, finite where
+    concrete; else a ValueError naming ``name`` (as ``what``)."""
+    try:
+        K = n_harmonics(coef)
+    except ValueError:
+        raise ValueError(f"{name} must be {what}, got shape {jnp.shape(coef)}") from None
+    check_finite(name, coef, " (Fourier coefficients of shape (2K+1, 3))")
+    return K
 
 
 def validate_if_concrete(name, obj):

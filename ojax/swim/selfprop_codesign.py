@@ -33,7 +33,6 @@ import optax
 
 from ojax.design import ArmDesign, Array, Fluid
 from ojax.swim._checks import (
-    check_finite,
     check_int,
     check_static_reals,
     check_steps_per_period,
@@ -41,6 +40,7 @@ from ojax.swim._checks import (
 from ojax.swim.body import SwimBody
 from ojax.swim.selfprop import (
     SwimConfig,
+    check_fourier,
     check_scalar_designs,
     periodic_orbit,
     startup_momentum,
@@ -217,13 +217,7 @@ _codesign_jit = jax.jit(_codesign, static_argnames=("cfg",))
 
 
 def _config(base, period, dt, steps, lr, reg, n_cycles, newton_steps, m):
-    try:
-        K = n_harmonics(base)
-    except ValueError:
-        raise ValueError(
-            f"base must be (2K+1, 3) Fourier coefficients, got shape {jnp.shape(base)}"
-        ) from None
-    check_finite("base", base, " (Fourier coefficients of shape (2K+1, 3))")
+    K = check_fourier("base", base)
     vals = check_static_reals(("period", period, True), ("lr", lr, True), ("reg", reg, False))
     return SwimOptConfig(
         K=K, period=vals["period"], steps=check_steps_per_period(vals["period"], dt, 32),

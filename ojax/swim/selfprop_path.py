@@ -35,12 +35,12 @@ import numpy as np
 import optax
 
 from ojax.design import ArmDesign, Array, Fluid
-from ojax.swim._checks import check_finite, check_int, check_real
+from ojax.swim._checks import check_int, check_real
 from ojax.swim.body import SwimBody
-from ojax.swim.selfprop import validate_if_concrete
+from ojax.swim.selfprop import check_fourier, validate_if_concrete
 from ojax.swim.selfprop_dyn import run_period, velocity_from_momentum
 from ojax.swim.selfprop_kin import cycle_kinematics
-from ojax.swim.trajectory import DEFAULT_PERIOD, n_harmonics
+from ojax.swim.trajectory import DEFAULT_PERIOD
 
 #: Weight of the mean squared change of beta between consecutive periods in the loss.
 SMOOTH_WEIGHT = 1e-3
@@ -373,13 +373,7 @@ def follow_path(
     arm = ArmDesign() if arm is None else arm
     body = SwimBody() if body is None else body
     fluid = Fluid() if fluid is None else fluid
-    try:
-        n_harmonics(base)
-    except ValueError:
-        raise ValueError(
-            f"base must be (2K+1, 3) Fourier coefficients, got shape {jnp.shape(base)}"
-        ) from None
-    check_finite("base", base, " (Fourier coefficients of shape (2K+1, 3))")
+    check_fourier("base", base)
     w = square_course() if waypoints is None else np.asarray(waypoints, np.float64)
     if w.ndim != 2 or w.shape[1] != 2 or w.shape[0] < 2:
         raise ValueError(f"waypoints must have shape (W >= 2, 2), got {w.shape}")

@@ -49,7 +49,6 @@ import optax
 
 from ojax.design import ArmDesign, Array, Fluid
 from ojax.swim._checks import (
-    check_finite,
     check_int,
     check_real,
     check_static_reals,
@@ -59,6 +58,7 @@ from ojax.swim._checks import (
 from ojax.swim.body import SwimBody
 from ojax.swim.selfprop import (
     SwimConfig,
+    check_fourier,
     check_scalar_designs,
     periodic_orbit,
     startup_momentum,
@@ -66,7 +66,7 @@ from ojax.swim.selfprop import (
 from ojax.swim.selfprop_kin import cycle_kinematics
 from ojax.swim.selfprop_opt import SPEED_SCALE, smoothness
 from ojax.swim.selfprop_path import blend_strokes
-from ojax.swim.trajectory import DEFAULT_PERIOD, n_harmonics
+from ojax.swim.trajectory import DEFAULT_PERIOD
 from ojax.swim.trajopt import DEFAULT_REG, initial_coef
 
 #: Divisor of the yaw rate in Phi (rad/s): 1 deg/s.
@@ -402,13 +402,7 @@ def optimize_turn(
         K = check_int("K (harmonics)", K, 1)
         base = initial_coef(None, arm, K, vals["period"])
     else:
-        try:
-            K = n_harmonics(base)
-        except ValueError:
-            raise ValueError(
-                f"base must be (2K+1, 3) Fourier coefficients, got shape {jnp.shape(base)}"
-            ) from None
-        check_finite("base", base, " (Fourier coefficients of shape (2K+1, 3))")
+        K = check_fourier("base", base)
     m = check_int("m (samples per cycle)", m, 4 * K + 4)
     cfg = TurnConfig(
         vals["period"], n_steps, n_cycles, newton_steps,

@@ -26,18 +26,15 @@ from ojax.mjx.mjcf import arm_base_origin
 from ojax.swim.body import SWIM_BODY_DEFAULTS, body_coefficients, spheroid_added_mass
 from ojax.swim.selfprop import SwimConfig, simulate_core
 from ojax.swim.selfprop_kin import arm_mass_points, mount_frames
+from tests.swim.strokes import smooth_pair
 
 ARM = ojax.ArmDesign.create(dtype=np.float64)
 FL = ojax.Fluid.create(dtype=np.float64)
 BODY = ojax.SwimBody.create(dtype=np.float64)
 KW = dict(n_cycles=2, dt=1 / 64, newton_steps=6)
-_rng = np.random.default_rng(7)
 #: two smooth K = 2 strokes: a full first harmonic plus small random terms
-C1 = np.zeros((5, 3))
-C1[1] = [1.1, -1.0, 0.5]
-C1[3] = [-0.6, 0.9, 0.8]
-C1 += 0.1 * _rng.normal(size=(5, 3))
-C2 = C1 + 0.25 * _rng.normal(size=(5, 3))
+_rng = np.random.default_rng(7)
+C1, C2 = smooth_pair(2, _rng, noise=0.1, spread=0.25)
 
 
 def _sim(cl, cr, arm, body):

@@ -11,20 +11,11 @@ import pytest
 
 import ojax
 from ojax.swim.selfprop_opt import COT_SCALE, SPEED_PENALTY, SPEED_SCALE, smoothness
+from tests.swim.strokes import IMPULSE
 
 ARM = ojax.ArmDesign.create(dtype=np.float64)
 FL = ojax.Fluid.create(dtype=np.float64)
 BODY = ojax.SwimBody.create(dtype=np.float64)
-#: the impulse optimum of optimize_gait() at its defaults (tests/swim/test_selfprop_mjx.py)
-IMPULSE = np.array([
-    [-0.04013172975, 0.003697030882, 0.1080331367],
-    [1.076189592, -1.035482349, 0.4689659279],
-    [-0.0418020879, 0.001902700675, -0.01078191495],
-    [0.0351603508, 0.003178050799, -0.03397289911],
-    [-0.6391958853, 0.8842745479, 0.7950092852],
-    [0.0009170184745, -2.200087898e-05, 0.01518190065],
-    [-0.07271583705, 0.06902857892, -0.000726294679],
-])  # fmt: skip
 KW = dict(body=BODY, fluid=FL, K=3, dt=1 / 32, newton_steps=6, m=32, steps=(4, 0), lr=0.02)
 
 

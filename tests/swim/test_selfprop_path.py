@@ -24,16 +24,13 @@ from ojax.swim.selfprop_path import (
     rollout_cycles,
     square_course,
 )
+from tests.swim.strokes import smooth_pair
 
 ARM = ojax.ArmDesign.create(dtype=np.float64)
 FL = ojax.Fluid.create(dtype=np.float64)
 BODY = ojax.SwimBody.create(dtype=np.float64)
 _rng = np.random.default_rng(3)
-C1 = np.zeros((5, 3))
-C1[1] = [1.1, -1.0, 0.5]
-C1[3] = [-0.6, 0.9, 0.8]
-C1 += 0.1 * _rng.normal(size=(5, 3))
-C2 = C1 + 0.25 * _rng.normal(size=(5, 3))
+C1, C2 = smooth_pair(2, _rng, noise=0.1, spread=0.25)
 STEPS = 16
 
 

@@ -30,15 +30,13 @@ from ojax.swim.selfprop_codesign import (
     with_params,
 )
 from ojax.swim.selfprop_turn import TurnConfig, optimize_turn, turn_state
+from tests.swim.strokes import smooth_pair
 
 ARM = ojax.ArmDesign.create(dtype=np.float64)
 FL = ojax.Fluid.create(dtype=np.float64)
 BODY = ojax.SwimBody.create(dtype=np.float64)
 _rng = np.random.default_rng(11)
-C1 = np.zeros((3, 3))
-C1[1] = [1.1, -1.0, 0.5]
-C1[2] = [-0.6, 0.9, 0.8]
-C2 = C1 + 0.3 * _rng.normal(size=(3, 3))
+C1, C2 = smooth_pair(1, _rng, noise=0.0, spread=0.3)
 KW = dict(base=C1, steps=40, lr=0.05, grid=2, dt=1 / 16, m=8, newton_steps=5, n_cycles=2)
 # rad/s; 50 rad/s (2900 deg/s) is out of reach; 0.1 rad/s (5.7 deg/s) a weaker left arm
 # reaches (0.25 rad/s at rest)
