@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import scipy.optimize
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 import ojax
@@ -90,15 +90,36 @@ def test_leg_equivalent_matches_numpy(alpha, h, H, b, r):
     np.testing.assert_allclose(e.alpha_eq, alpha + np.arctan2(b - r, h + H + r), atol=1e-12)
 
 
+#: A design whose only root of NumPy's Eq. 12 has the rear end below the ground.
+NO_FEASIBLE_ROOT = dict(
+    h_f=0.0234375, H_f=0.01953125, b_f=0.0078125, r_f=0.00390625, h_r=0.015625,
+    H_r=0.015625, b_r=0.01171875, r_r=0.00390625, L=0.0703125,
+)  # fmt: skip
+
+
 @settings(max_examples=20, deadline=None)
 @given(d=designs, theta=st.floats(0.02, 0.7))
+@example(d=NO_FEASIBLE_ROOT, theta=0.625)
 def test_body_state_residuals_and_brentq(d, theta):
     design = to_design(d)
     s = ojax.body_state(jnp.float64(theta), design)
     ref = np_beta(theta, d)
-    assert bool(s.converged)
     # Eq. 9's arctan(n/m) equals arctan2 only while both body ends are above the ground
     # (m > 0); below it the state is infeasible (crawl_cycle's contact mask)
+    ref_ok = (
+        np_leg(theta - ref, d["h_f"], d["H_f"], d["b_f"], d["r_f"])[2] > 0
+        and np_leg(theta + ref, d["h_r"], d["H_r"], d["b_r"], d["r_r"])[2] > 0
+    )
+    if not bool(s.converged):
+        # no root with both legs within +-90 deg of vertical (the contract): then NumPy's
+        # root is one of arctan's other branch, and Eq. 12 has one sign over the bracket
+        assert not ref_ok
+        half = np.pi / 2 - theta - 1e-4
+        ends = [
+            float(beta_residual(jnp.float64(b), jnp.float64(theta), design)) for b in (-half, half)
+        ]
+        assert ends[0] * ends[1] > 0
+        return
     m_ok = [np_leg(theta - b, d["h_f"], d["H_f"], d["b_f"], d["r_f"])[2] > 0 for b in (ref, s.beta)]
     m_ok += [
         np_leg(theta + b, d["h_r"], d["H_r"], d["b_r"], d["r_r"])[2] > 0 for b in (ref, s.beta)
