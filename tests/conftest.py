@@ -23,16 +23,20 @@ import jax  # noqa: E402
 jax.config.update("jax_enable_x64", True)
 if _FAST_COMPILE:
     jax.config.update("jax_disable_most_optimizations", True)
-# Persistent compilation cache: CI compiles each function once per fresh clone; local
-# re-runs reuse it.
-_cache = Path(
-    os.environ.get("OJAX_JAX_CACHE", Path(__file__).resolve().parent.parent / ".jax_cache")
-)
-jax.config.update("jax_compilation_cache_dir", str(_cache))
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+# Persistent compilation cache of the in-process tests (OJAX_JAX_CACHE, default .jax_cache):
+# a warm one (a re-run of a checkout) skips XLA's backend compilation; a cold one only costs
+# (each program serialized, hashed and written, about 8 % of the suite's time, while the
+# tests of a fresh clone share almost no program between processes), so OJAX_JAX_CACHE=off,
+# as .ci/run sets it on its fresh clone, leaves it off.
+_root = Path(__file__).resolve().parent.parent / ".jax_cache"
+_cache = os.environ.get("OJAX_JAX_CACHE", str(_root))
+if _cache.strip().lower() != "off":
+    jax.config.update("jax_compilation_cache_dir", _cache)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
 # the console script's own cache (``ojax --cache-dir``): every ``ojax`` subprocess of the suite
-# shares one folder, so a command that several tests run compiles once per clone
-os.environ.setdefault("OJAX_CACHE_DIR", str(_cache / "cli"))
+# shares one folder, so a command that several tests run (a sweep killed and resumed, two
+# racing writers) compiles once per clone
+os.environ.setdefault("OJAX_CACHE_DIR", str(_root / "cli"))
 
 _TESTS = Path(__file__).resolve().parent
 #: The test files that take longest (each 40-170 s of one core), scheduled first: under

@@ -158,7 +158,7 @@ def swim_study(out: Path, quick: bool = False, arm: ArmDesign | None = None) -> 
     """Swimming rollouts of the planned (A*) and the optimized gait; speed per gait.
 
     Gaits: ``plan_gait`` (n = 16; quick: 8) with and without ``avoid_contacts`` and
-    ``optimize_gait`` (default settings; quick: fewer steps), all at the trajectory
+    ``optimize_gait`` (default settings; quick: K = 2 and fewer steps), all at the trajectory
     optimizer's period. Writes ``swim_speed.md`` and ``fig_mjx_swim.png``.
     """
     arm = ArmDesign() if arm is None else arm
@@ -166,7 +166,9 @@ def swim_study(out: Path, quick: bool = False, arm: ArmDesign | None = None) -> 
     n = 8 if quick else 16
     plan = ojax.plan_gait(arm, n=n, fluid=fluid)
     plan_safe = ojax.plan_gait(arm, n=n, fluid=fluid, avoid_contacts=True)
-    opt = ojax.optimize_gait(arm, steps=(40, 10) if quick else (200, 100), fluid=fluid)
+    # quick: the impulse optimization of ``ojax trajopt --quick`` (one compiled program)
+    kw = dict(K=2, steps=(40, 20)) if quick else dict(steps=(200, 100))
+    opt = ojax.optimize_gait(arm, fluid=fluid, **kw)
     names = ["A* (plan_gait)", "A* avoid_contacts", "optimized (optimize_gait)"]
     gaits = [plan, plan_safe, opt.trajectory]
     n_cycles = 4 if quick else 20  # the speed settles with a time constant of seconds
