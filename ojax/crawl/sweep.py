@@ -11,7 +11,7 @@ columns drawn on demand (:class:`SampleColumn`): the host never holds the whole 
 from __future__ import annotations
 
 import dataclasses
-from functools import partial
+from functools import lru_cache, partial
 from typing import NamedTuple
 
 import jax
@@ -70,6 +70,14 @@ class CrawlSweep(NamedTuple):
     run_s: float
 
 
+@lru_cache(maxsize=16)
+def _objective_fn(theta0: float, theta1: float, n_half: int, period: float, solver, rear):
+    """:func:`crawl_objectives` of one actuation (float32, as the designs) and reading: one
+    function object per setting, so that another sweep of it reuses its compiled program."""
+    act32 = Actuation(np.float32(theta0), np.float32(theta1), n_half, np.float32(period))
+    return partial(crawl_objectives, actuation=act32, solver=solver, rear=rear)
+
+
 def run_crawl_sweep(
     n_designs: int = 1_000_000,
     *,
@@ -121,8 +129,7 @@ def run_crawl_sweep(
     check_rear(rear)
     designs = design_sample(lo, hi, n_designs, seed)  # checks the box and n_designs
     theta0, theta1, n_half, period = actuation
-    act32 = Actuation(np.float32(theta0), np.float32(theta1), int(n_half), np.float32(period))
-    fn = partial(crawl_objectives, actuation=act32, solver=solver, rear=rear)
+    fn = _objective_fn(float(theta0), float(theta1), int(n_half), float(period), solver, rear)
     store = None
     if store_dir is not None:
         key = dict(n_designs=n_designs, chunk=chunk, seed=seed, theta0=theta0, theta1=theta1,

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import functools
 import operator
 import sys
 import time
@@ -100,6 +101,28 @@ def _fetch(out):
             np.asarray, multihost_utils.process_allgather(out, tiled=True)
         )
     return jax.tree_util.tree_map(np.asarray, out)
+
+
+def _jit_batched(fn, batch_size, sharding):
+    inner = (
+        jax.vmap(fn)
+        if batch_size is None
+        else (lambda ds: jax.lax.map(fn, ds, batch_size=None if batch_size == 1 else batch_size))
+    )
+    return jax.jit(inner, in_shardings=(sharding,), out_shardings=sharding)
+
+
+_jit_batched_cached = functools.lru_cache(maxsize=32)(_jit_batched)
+
+
+def _batched(fn, batch_size, sharding):
+    """``jit(vmap(fn))`` (``lax.map`` in batches of ``batch_size``) over the sharded leading
+    axis: one jitted function per (fn, batch_size, sharding), so that a sweep that runs the
+    same function again (a resumed or a repeated sweep) reuses its compiled program."""
+    try:
+        return _jit_batched_cached(fn, batch_size, sharding)
+    except TypeError:  # an unhashable callable: a function of its own
+        return _jit_batched(fn, batch_size, sharding)
 
 
 def run_sweep(
@@ -189,12 +212,7 @@ def run_sweep(
     sharding = NamedSharding(mesh, PartitionSpec(axis))
     if batch_size is not None and batch_size < 1:
         raise ValueError(f"batch_size must be None or >= 1, got {batch_size}")
-    inner = (
-        jax.vmap(fn)
-        if batch_size is None
-        else (lambda ds: jax.lax.map(fn, ds, batch_size=None if batch_size == 1 else batch_size))
-    )
-    batched = jax.jit(inner, in_shardings=(sharding,), out_shardings=sharding)
+    batched = _batched(fn, batch_size, sharding)
     starts = list(range(0, n, chunk))
     sizes = [min(chunk, n - s) for s in starts]
 

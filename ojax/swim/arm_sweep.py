@@ -21,6 +21,7 @@ extremes); the plain gait is planned too, so the sweep reports what the mask cha
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -307,6 +308,25 @@ class ArmSweep(NamedTuple):
     contact: ArmContactRow | None = None
 
 
+@functools.lru_cache(maxsize=16)
+def _design_fn(grid: int, sides: int | None = None, block: int | None = None):
+    """The per-design function of a sweep: :func:`arm_sweep_metrics` (``sides`` None), else
+    :func:`arm_sweep_contact_metrics` on the ``sides``-gon template. One function object per
+    setting, so that another sweep of the same setting reuses its compiled program."""
+    if sides is None:
+        return lambda d: arm_sweep_metrics(d, grid)
+    body = CrawlDesign()
+
+    def fn(d):
+        # the MJX template is built when first traced, after the store took the folder
+        # (a refused folder imports no MJX), with concrete arrays
+        with jax.ensure_compile_time_eval():
+            template = model_template(sides, CONTACT_MARGIN)
+        return arm_sweep_contact_metrics(d, grid, template, body, block=block)
+
+    return fn
+
+
 def run_arm_sweep(
     config: dict, store_dir=None, progress: bool = True, mesh=None, *, overwrite: bool = False
 ) -> ArmSweep:
@@ -335,20 +355,12 @@ def run_arm_sweep(
     contacts = config.get("contacts", False)
     n_dev = len(jax.devices()) if mesh is None else mesh.size
     batch_size = default_batch_size()
-    fn = lambda d: arm_sweep_metrics(d, grid)  # noqa: E731
+    fn = _design_fn(grid)
     key = {**config, "n_devices": n_dev}
     if contacts:
         chunk = -(-min(config["chunk"], config["n_designs"]) // n_dev) * n_dev
         block = contact_block(grid, batch_size or chunk // n_dev)
-        body = CrawlDesign()
-
-        def fn(d):
-            # the MJX template is built when first traced, after the store took the folder
-            # (a refused folder imports no MJX), with concrete arrays
-            with jax.ensure_compile_time_eval():
-                template = model_template(config["sides"], CONTACT_MARGIN)
-            return arm_sweep_contact_metrics(d, grid, template, body, block=block)
-
+        fn = _design_fn(grid, config["sides"], block)
         # the contact model belongs to the configuration (the block to the computation)
         key.update(contact_margin=CONTACT_MARGIN, contact_clearance=CONTACT_CLEARANCE,
                    contact_block=block, contact_categories=list(CATEGORIES),

@@ -70,10 +70,14 @@ def test_sampling_grid_and_random():
     assert np.all((r1.L_p >= 0.010) & (r1.L_p <= 0.030))
 
 
+#: One design's sweep metrics on a 3^3 grid (one compiled program for the tests below).
+metrics3 = jax.jit(lambda d: arm_sweep_metrics(d, 3))
+
+
 def test_metrics_vmap_equals_loop_and_plan_gait():
     designs = sample_arm_designs(_cfg(n_designs=3, seed=1))
     designs = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), designs)
-    f = jax.jit(lambda d: arm_sweep_metrics(d, 3))
+    f = metrics3
     batch = jax.vmap(f)(designs)
     for i in range(3):
         d = design_at(designs, i)
@@ -88,7 +92,7 @@ def test_metrics_vmap_equals_loop_and_plan_gait():
 
 def test_infeasible_design_is_masked_not_nan():
     bad = ojax.ArmDesign.create(jnp.float64, b=0.006)  # Eq. 18 fails over the range
-    row = jax.jit(lambda d: arm_sweep_metrics(d, 3))(bad)  # n = 3: the compile above
+    row = metrics3(bad)  # the program compiled above
     assert not bool(row.feasible) and not bool(row.found)
     for v in row:
         assert np.all(np.isfinite(np.asarray(v, float)))
