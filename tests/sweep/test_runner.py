@@ -16,6 +16,7 @@ import ojax
 from ojax.crawl import Actuation
 from ojax.crawl.sweep import SWEEP_HI, SWEEP_LO, friction_finding, run_crawl_sweep
 from ojax.sweep.runner import pareto_mask, run_sweep, save_npz_atomic, uniform_batch
+from tests.compiles import count_compiles
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -36,6 +37,24 @@ def test_sweep_equals_vmap_with_padding():
         run_sweep(_toy, batch, chunk=0)
     with pytest.raises(ValueError, match="leading size"):
         run_sweep(_toy, {"a": np.zeros(3), "b": np.zeros((4, 3))})
+
+
+def test_a_repeated_sweep_reuses_its_compiled_program():
+    """run_sweep and run_crawl_sweep: the same function (and setting) again compiles nothing."""
+    batch = {"a": np.arange(6.0), "b": np.ones((6, 3))}
+    first = run_sweep(_toy, batch, chunk=4, progress=False)
+    with count_compiles() as log:
+        again = run_sweep(_toy, batch, chunk=4, progress=False)
+    assert not log, log
+    np.testing.assert_array_equal(again.outputs["v"], first.outputs["v"])
+    crawl = run_crawl_sweep(64, chunk=32, progress=False)
+    with count_compiles() as log:
+        crawl2 = run_crawl_sweep(64, chunk=32, progress=False)
+    assert not log, log
+    np.testing.assert_array_equal(crawl2.objectives.stride, crawl.objectives.stride)
+    with count_compiles() as log:  # another actuation: another program
+        run_crawl_sweep(64, chunk=32, progress=False, actuation=Actuation(0.1, 0.4, 16, 1.0))
+    assert log
 
 
 def test_uniform_batch_reproducible_and_bounded():

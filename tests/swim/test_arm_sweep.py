@@ -24,6 +24,7 @@ from ojax.swim.arm_sweep import (
     theta_int_batch,
 )
 from tests.cli.console import ENV
+from tests.compiles import count_compiles
 
 
 def _cfg(**kw):
@@ -208,7 +209,9 @@ def test_sweep_with_contacts_plans_around_each_designs_contacts(tmp_path):
     assert m["contact_check_of_best"]["n_colliding"] == 0
     # resumed after losing a chunk: the same rows, bit for bit
     (tmp_path / "chunks" / "chunk_000001.npz").unlink()
-    r = run_arm_sweep(cfg, store_dir=tmp_path / "chunks", progress=False)
+    with count_compiles() as log:  # the same setting: the program compiled above
+        r = run_arm_sweep(cfg, store_dir=tmp_path / "chunks", progress=False)
+    assert not log, log
     for name, got in (*r.rows._asdict().items(),
                       *((f"contact_{k}", v) for k, v in r.contact._asdict().items())):  # fmt: skip
         np.testing.assert_array_equal(got, a[name], err_msg=name)
