@@ -202,8 +202,9 @@ def _swim_scan(mx, qpos_init, q_ref, coefs, paddle, hinge, n_sub: int):
     half_CdrhoA, half_CrhoA_body = coefs[0], coefs[1]
 
     def one(qi, qref):
+        # no forward pass before the first step: mjx.step begins with one, and the fluid
+        # forces of the first substep vanish at rest (qvel = 0) whatever the kinematics
         d = mjx.make_data(mx).replace(qpos=qi)
-        d = mjx.forward(mx, d)
 
         def hydro(d):
             # plate-centre velocity: the paddle bodies' CoM is the plate centre
