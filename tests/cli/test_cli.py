@@ -84,3 +84,22 @@ def test_sweep_crawl_config_keys_build_the_actuation(tmp_path):
     assert m["refinement"] is None and not (out / "crawl_refine.png").exists()
     cfg.write_text("theta0 = 0.6\ntheta1 = 0.5\n")  # in the schema's ranges, but not ordered
     assert main(["sweep", "crawl", "--config", str(cfg), "--out", str(tmp_path / "o2")]) == 2
+
+
+def test_cache_dir_precedence(tmp_path, monkeypatch):
+    """--cache-dir over OJAX_CACHE_DIR over the XDG default; "off" disables either."""
+    from ojax.cli._cache import default_cache_dir, enable_compilation_cache, resolve_cache_dir
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    monkeypatch.delenv("OJAX_CACHE_DIR", raising=False)
+    assert resolve_cache_dir(None) == default_cache_dir() == tmp_path / "xdg" / "ojax" / "jax"
+    monkeypatch.setenv("OJAX_CACHE_DIR", str(tmp_path / "env"))
+    assert resolve_cache_dir(None) == tmp_path / "env"
+    assert resolve_cache_dir(str(tmp_path / "flag")) == tmp_path / "flag"
+    assert resolve_cache_dir("off") is None and resolve_cache_dir(" OFF ") is None
+    monkeypatch.setenv("OJAX_CACHE_DIR", "0")
+    assert resolve_cache_dir(None) is None
+    assert enable_compilation_cache(None) is None
+    blocked = tmp_path / "file"
+    blocked.write_text("")
+    assert enable_compilation_cache(blocked / "sub") is None  # cannot be created: off
