@@ -14,6 +14,13 @@ import math
 import os
 from pathlib import Path
 
+#: ``--quick`` sizes that several commands share, so that ``ojax reproduce --quick`` compiles
+#: each program once: the A* grid (``gait``, ``trajopt``, ``robot``, ``swim``) and the impulse
+#: optimization's harmonics and (Adam, L-BFGS) steps (``trajopt``, ``robot``, ``swim``).
+QUICK_GRID = 8
+QUICK_K = 2
+QUICK_STEPS = (40, 20)
+
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Shows ``(default: X)`` after every flag's help, except defaults that say nothing.

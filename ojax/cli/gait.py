@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ojax.cli._args import int_range, out_dir
+from ojax.cli._args import QUICK_GRID, int_range, out_dir
 from ojax.cli._io import note
 
 PROG = "ojax gait"
@@ -79,4 +79,4 @@ def register(sub) -> None:
 
 
 def reproduce(out_dir: Path, quick: bool = False) -> dict:
-    return run(out_dir, n=8 if quick else 32)  # quick: the grid of the robot study (one compile)
+    return run(out_dir, n=QUICK_GRID if quick else 32)

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 import ojax
+from ojax.cli._args import QUICK_GRID, QUICK_K, QUICK_STEPS
 from ojax.crawl.dynamics import DEFAULT_ACTUATION, Actuation
 from ojax.design import ArmDesign, CrawlDesign, Fluid
 from ojax.mjx.contact import check_contacts, check_gait
@@ -163,11 +164,10 @@ def swim_study(out: Path, quick: bool = False, arm: ArmDesign | None = None) -> 
     """
     arm = ArmDesign() if arm is None else arm
     fluid = Fluid()
-    n = 8 if quick else 16
+    n = QUICK_GRID if quick else 16
     plan = ojax.plan_gait(arm, n=n, fluid=fluid)
     plan_safe = ojax.plan_gait(arm, n=n, fluid=fluid, avoid_contacts=True)
-    # quick: the impulse optimization of ``ojax trajopt --quick`` (one compiled program)
-    kw = dict(K=2, steps=(40, 20)) if quick else dict(steps=(200, 100))
+    kw = dict(K=QUICK_K, steps=QUICK_STEPS) if quick else dict(steps=(200, 100))
     opt = ojax.optimize_gait(arm, fluid=fluid, **kw)
     names = ["A* (plan_gait)", "A* avoid_contacts", "optimized (optimize_gait)"]
     gaits = [plan, plan_safe, opt.trajectory]

@@ -8,7 +8,7 @@ import math
 import time
 from pathlib import Path
 
-from ojax.cli._args import out_dir
+from ojax.cli._args import QUICK_GRID, QUICK_K, QUICK_STEPS, out_dir
 from ojax.cli._io import note, quiet_mjx
 
 PROG = "ojax swim"
@@ -17,9 +17,8 @@ MM = 1e3
 TURN_TARGETS_DEG = (20.0, 40.0, 60.0)
 
 #: Sizes of a full run and of ``--quick`` (a smoke run; it leaves out the figure eight and
-#: the MJX contact check, each a compilation of its own, and plans and optimizes the A* gait
-#: and the impulse optimum as ``ojax gait --quick`` and ``ojax trajopt --quick`` do, so that
-#: ``ojax reproduce --quick`` compiles them once).
+#: the MJX contact check, each a compilation of its own; the A* grid and the impulse
+#: optimization are the shared ``--quick`` sizes of ``ojax.cli._args``).
 SIZES = {
     "full": dict(
         n=16, K=3, steps=(200, 100), swim_steps=(60, 20), mjx=True, mjx_cycles=20, m=100,
@@ -29,7 +28,7 @@ SIZES = {
         contact_m=40, gif_frames=80, cd_steps=100, sweep_n=256, cd_dt=1 / 32,
     ),
     "quick": dict(
-        n=8, K=2, steps=(40, 20), swim_steps=(10, 0), mjx=False, mjx_cycles=2, m=32,
+        n=QUICK_GRID, K=QUICK_K, steps=QUICK_STEPS, swim_steps=(10, 0), mjx=False, mjx_cycles=2, m=32,
         turn_steps=16, turn_lr=0.1, turn_ramp=0.25, turn_grid=3, turn_dt=1 / 16, turn_cycles=2,
         path_side=0.1, path_speed=0.06, path_adam=8, path_stages=2, path_steps=8,
         eight=False, eight_size=0.1, eight_adam=8, eight_stages=2, contacts=False,

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 import ojax
-from ojax.cli._args import int_range, out_dir
+from ojax.cli._args import QUICK_GRID, QUICK_K, QUICK_STEPS, int_range, out_dir
 from ojax.cli._io import note
 
 if TYPE_CHECKING:  # annotations only: the models are imported where they run
@@ -290,5 +290,13 @@ def register(sub) -> None:
 
 def reproduce(out_dir: Path, quick: bool = False) -> dict:
     if quick:
-        return run(out_dir, n=8, K=2, steps=(40, 20), design_steps=1, paper_K=3, fixed_length=False)
+        return run(
+            out_dir,
+            n=QUICK_GRID,
+            K=QUICK_K,
+            steps=QUICK_STEPS,
+            design_steps=1,
+            paper_K=3,
+            fixed_length=False,
+        )
     return run(out_dir)

@@ -355,7 +355,7 @@ def run_arm_sweep(
     contacts = config.get("contacts", False)
     n_dev = len(jax.devices()) if mesh is None else mesh.size
     batch_size = default_batch_size()
-    fn = _design_fn(grid)
+    fn = _design_fn(grid)  # the plain gaits
     key = {**config, "n_devices": n_dev}
     if contacts:
         chunk = -(-min(config["chunk"], config["n_designs"]) // n_dev) * n_dev

@@ -20,8 +20,8 @@ def test_reproduce_quick_writes_every_result(tmp_path):
     """``ojax reproduce --quick``: every figure command, metrics.json with each of them."""
     out = tmp_path / "results"
     # without the console script's compilation cache: within one run each program compiles
-    # once, so a fresh cache only costs (every program serialized, hashed and written, about
-    # 7 % of this run); the other console-script tests run with it (tests/conftest.py)
+    # once, so a fresh cache only costs (every program serialized, hashed and written); the
+    # other console-script tests run with it (tests/conftest.py)
     ojax("--cache-dir", "off", "reproduce", "--quick", "--out", out)
     metrics = json.loads((out / "metrics.json").read_text())
     expected = {"workspace", "crawl", "gait", "trajopt", "robot", "arm_sweep", "swim"}
