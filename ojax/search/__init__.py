@@ -49,7 +49,8 @@ Path read-back (:mod:`ojax.search._backtrack`). Each node's tight predecessor (a
 accelerators one Pallas program walks from the goal and finds each hop's predecessor
 from the labels and the costs (pointer doubling where flat indices would overflow
 int32). Only zero-cost ties can make that chain cycle; that is detected and then a
-fewest-hops path inside the tight subgraph is used.
+fewest-hops path inside the tight subgraph is used (breadth-first steps on hop counts,
+:func:`ojax.search._backtrack.tight_hops`).
 
 Example:
     >>> import numpy as np

@@ -13,9 +13,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from ojax.search._backtrack import walk_doubling, walk_kernel, walk_labels, walk_loop
+from ojax.search._backtrack import tight_hops, walk_doubling, walk_kernel, walk_labels, walk_loop
 from ojax.search._engines import fixed_point
-from ojax.search._grid import no_nan, shift
+from ojax.search._grid import no_nan
 from ojax.search._inputs import (
     NEGATIVE_COST,
     check_flags,
@@ -65,8 +65,8 @@ class ShortestPath(NamedTuple):
         truncated: () bool, the optimal path has more than ``max_len`` nodes; ``path``
             then holds its last ``max_len`` nodes (ending at the goal).
         rounds: () int32 relaxation work run (a diagnostic): block-sparse steps, dense
-            steps (a multiple of 8) or tiled kernel rounds, plus the dense steps of the
-            zero-cost-tie fallback when it ran.
+            steps (a multiple of 8) or tiled kernel rounds, plus the breadth-first steps of
+            the zero-cost-tie fallback when it ran.
     """
 
     cost: jax.Array
@@ -168,20 +168,11 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, walk, eng
         # The labels travel in the carry and are (formally) changed by the body: otherwise XLA
         # hoists this loop-invariant work out of the loop and runs it even for 0 iterations.
         d, _, _, _, _, r = state
-        # the cleaned costs depend on r, so that XLA keeps them in this (rare) loop body
-        clean = jnp.where((edge_cost >= 0) & (r >= 0), edge_cost, jnp.inf)
-        # tight edge u -> v = u + o: d[v] >= fl(d[u] + cost), evaluated at the destination v
-        tight = [d >= shift(d + clean[k], o, jnp.inf) for k, o in enumerate(offsets)]
-        # unit cost on tight edges u -> u + o (written at the source u)
-        unit = jnp.stack(
-            [shift(t, tuple(-v for v in o), False) for t, o in zip(tight, offsets, strict=True)]
-        )
-        unit = jnp.where(unit & jnp.isfinite(clean), jnp.asarray(1, dtype), jnp.inf)
-        _, r2, hop_pred = fixed_point(unit, jnp.zeros((), dtype), d0, goal, offsets, boxes=False)
+        hop_pred, steps = tight_hops(d, edge_cost, offsets, start, goal)
         hops, buf, _ = backtrack(hop_pred, off, start, goal, found, max_len)
         # ``+ 0 * r`` keeps d loop-variant in XLA's eyes (x * 0.0 is not folded for floats)
         d = d + jnp.zeros((), d.dtype) * r.astype(d.dtype)
-        return (d, *finish(hops, buf), jnp.asarray(True), r + r2)
+        return (d, *finish(hops, buf), jnp.asarray(True), r + steps)
 
     # the result is assembled before the fallback's loop (whose test is a host sync), so
     # that nothing is left to launch after it

@@ -1,6 +1,7 @@
 """Path read-back from the final labels: a bounded walk along tight predecessors (an XLA
 loop, or one Pallas program that finds each hop's predecessor from the labels and the
-costs, or follows a predecessor array) or pointer doubling."""
+costs, or follows a predecessor array) or pointer doubling, and the fewest-hops
+predecessors of the tight subgraph for the rare walk that cycles through zero-cost ties."""
 
 from __future__ import annotations
 
@@ -9,7 +10,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-__all__ = ["walk_doubling", "walk_kernel", "walk_labels", "walk_loop"]
+from ojax.search._grid import first_argmin, windows
+
+__all__ = ["tight_hops", "walk_doubling", "walk_kernel", "walk_labels", "walk_loop"]
 
 
 def walk_loop(pred, off, start, goal, found, max_len, unroll: int = 8):
@@ -220,3 +223,66 @@ def walk_labels(d, cost, offsets, start, goal, found, max_len, interpret=None):
     return _walk_in_kernel(
         pred_of, inputs, shape, start, goal, found, max_len, "ojax_backtrack_labels", interpret
     )
+
+
+def tight_hops(d, cost, offsets, start, goal):
+    """Predecessors of a fewest-hops path inside the tight subgraph of the labels ``d``.
+
+    The tight subgraph has the edges u -> v = u + o_k with a finite cost and
+    ``d[v] >= fl(d[u] + cost_k[u])``. It holds the relaxation's acyclic history from the
+    start, so it reaches the goal whenever the labels do, and every path in it from the
+    start costs at most ``d[goal]``: optimal. Hop labels (0 at the start) take Jacobi steps
+    of breadth-first search until the goal's is finite (after as many steps as its fewest
+    hops, at most N), so they are exact wherever they are below the goal's. The
+    predecessor of v is the first move k minimizing ``hops[v - o_k] + 1`` over tight edges
+    (-1: none), so the walk along them strictly decreases the hop labels and ends at the
+    start.
+
+    Arguments:
+        d: (*shape) final labels; cost: (K, *shape) outgoing costs (inf, NaN or negative:
+            no edge); offsets: static (K, ndim) moves; start, goal: (ndim,) int32.
+
+    Returns:
+        (predecessors (*shape) int8 (int32 for K >= 127), Jacobi steps run () int32).
+    """
+    shape, dtype, N = d.shape, d.dtype, d.size
+    ndim = len(shape)
+    inf = jnp.asarray(jnp.inf, dtype)
+    # one inf-padded copy and static windows (dp[w_k][v] = x[v - o_k]); a padded copy per
+    # move would put a conditional into each candidate, which XLA's CPU emitter then
+    # generates anew for every use (the candidates of an argmin use each other twice)
+    pad = tuple(max(abs(o[a]) for o in offsets) for a in range(ndim))
+    wins = windows(offsets, pad, shape)
+
+    def padded(x):
+        return jnp.pad(x, [(p, p) for p in pad], constant_values=jnp.inf)
+
+    dp = padded(d)
+    # tight[k][v]: the edge v - o_k -> v exists and is tight (at its destination v)
+    tight = jnp.stack(
+        [
+            (cp[w] < inf) & (d >= dp[w] + cp[w])
+            for cp, w in (
+                (padded(jnp.where(cost[k] >= 0, cost[k], inf)), w) for k, w in enumerate(wins)
+            )
+        ]
+    )
+
+    def cands(hops):  # hops[v - o_k] + 1 over the tight edges into v
+        hp = padded(hops)
+        return (jnp.where(tight[k], hp[w] + 1, inf) for k, w in enumerate(wins))
+
+    def cond(s):
+        hops, steps, changed = s
+        return changed & ~jnp.isfinite(hops[tuple(goal)]) & (steps < N)
+
+    def body(s):
+        hops, steps, _ = s
+        new = hops
+        for c in cands(hops):
+            new = jnp.minimum(new, c)
+        return new, steps + 1, jnp.any(new < hops)
+
+    hops0 = jnp.full(shape, jnp.inf, dtype).at[tuple(start)].set(0)
+    hops, steps, _ = lax.while_loop(cond, body, (hops0, jnp.int32(0), jnp.asarray(True)))
+    return first_argmin(cands(hops), shape, dtype, len(offsets)), steps

@@ -2,8 +2,7 @@
 
 The engine of :func:`ojax.shortest_path` with ``engine="dense"``, for batches of start/goal
 pairs that share the costs off the CPU (a trailing batch axis: each step reads every cost
-once for all members) and for the zero-cost-tie fallback of the path read-back. The method
-and its exactness: :mod:`ojax.search`.
+once for all members). The method and its exactness: :mod:`ojax.search`.
 """
 
 from __future__ import annotations

@@ -19,14 +19,14 @@ __all__ = ["fixed_point"]
 DENSE = ("dense",)
 
 
-def fixed_point(edge_cost, h, d0, goal, offsets, boxes=True, start=None, engine=DENSE):
+def fixed_point(edge_cost, h, d0, goal, offsets, start=None, engine=DENSE):
     """Relax until no label that can still improve the goal changes (<= N + 1 rounds).
 
     One problem: edge_cost (K, *grid), h () or (*grid), d0 (*grid), goal (ndim,).
     ``engine``: static ``("blocks", block, chunk)`` (:func:`ojax.search._blocks.relax_blocks`),
     ``("tiled", options)`` (:class:`ojax.search._tiled.TiledOptions`,
     :func:`ojax.search._tiled.relax_tiled`) or ``("dense",)`` (dense steps,
-    :func:`ojax.search._dense.relax_dense`, on growing boxes if ``boxes``).
+    :func:`ojax.search._dense.relax_dense`, on growing boxes around ``start``).
     Batches: on the CPU with the block-sparse engine the members run one after the
     other (``lax.map``). With the tiled engine every batch (pairs, cost arrays, both)
     runs in one kernel per round. Otherwise, under ``vmap`` over start/goal pairs with
@@ -54,7 +54,7 @@ def fixed_point(edge_cost, h, d0, goal, offsets, boxes=True, start=None, engine=
             hp = h if h.ndim == 0 else pad_grid(h, shape, offsets, block, 0)
             valid = d0[tuple(s)] == 0
             return relax_blocks(cp, hp, s, g, shape, offsets, block, chunk, valid)
-        return relax_dense(incoming(c, offsets), h, d0, gf, offsets, INNER, False, boxes, s)
+        return relax_dense(incoming(c, offsets), h, d0, gf, offsets, INNER, False, True, s)
 
     @jax.custom_batching.custom_vmap
     def solve(c, h, d0, gf, s):
@@ -101,10 +101,6 @@ def fixed_point(edge_cost, h, d0, goal, offsets, boxes=True, start=None, engine=
         d, r, p = relax_dense(incoming(c, offsets), hT, dT, gf, offsets, INNER, True)
         return (jnp.moveaxis(d, -1, 0), r, jnp.moveaxis(p, -1, 0)), (True, True, True)
 
-    if start is None:  # the argmin of d0 (one start); unused without boxes
-        start = (
-            jnp.stack(jnp.unravel_index(jnp.argmin(d0.reshape(-1)), shape))
-            if boxes or blocks or tiled
-            else jnp.zeros(len(shape), jnp.int32)
-        )
+    if start is None:  # the argmin of d0 (one start)
+        start = jnp.stack(jnp.unravel_index(jnp.argmin(d0.reshape(-1)), shape))
     return solve(edge_cost, h, d0, goal_flat, jnp.asarray(start).astype(jnp.int32))

@@ -6,6 +6,7 @@ search, the dominant cost of these tests on a CPU: the tests of one file share a
 shapes (``SHAPE2``, ``SHAPE3``) and vary the values instead.
 """
 
+import collections
 import itertools
 
 import jax.numpy as jnp
@@ -119,3 +120,24 @@ def vmap_problems(seed=1, batch=3):
     starts = np.array([[0, 0, 0], [8, 2, 3], [1, 2, 0]])[:batch]
     goals = np.array([[8, 2, 3], [0, 1, 0], [5, 0, 2]])[:batch]
     return offsets, costs, starts, goals
+
+
+def tight_hop_labels(d, cost, offsets, start):
+    """Breadth-first hop counts from ``start`` inside the tight subgraph of labels ``d``
+    (NumPy float64, node by node): the edges u -> u + o_k with a finite cost c >= 0 and
+    d[u + o_k] >= d[u] + c. Unreached nodes: inf."""
+    shape = d.shape
+    hops = np.full(shape, np.inf)
+    hops[tuple(start)] = 0
+    queue = collections.deque([tuple(int(v) for v in start)])
+    while queue:
+        u = queue.popleft()
+        for k, o in enumerate(np.asarray(offsets)):
+            v = tuple(int(a + b) for a, b in zip(u, o, strict=True))
+            if not all(0 <= a < n for a, n in zip(v, shape, strict=True)):
+                continue
+            c = cost[k][u]
+            if np.isfinite(c) and c >= 0 and d[v] >= d[u] + c and np.isinf(hops[v]):
+                hops[v] = hops[u] + 1
+                queue.append(v)
+    return hops

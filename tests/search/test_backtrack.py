@@ -10,6 +10,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import ojax
 from ojax.search import _api, _backtrack
@@ -20,6 +22,7 @@ from tests.search.search_reference import (
     path_cost,
     random_point,
     scipy_cost,
+    tight_hop_labels,
     vmap_problems,
     zero_cost_wall,
 )
@@ -90,6 +93,53 @@ def test_walks_equal_the_loop():
             n = kept(hops)[0]
             np.testing.assert_array_equal(np.asarray(b2)[:n], np.asarray(buf)[:n], walk)
     assert any(truncated) and not all(truncated)
+
+
+@jax.jit
+def _tight_hops(d, cost, start, goal):
+    return _backtrack.tight_hops(d, cost, MOVES, start, goal)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_tight_hops_are_fewest_hops(seed):
+    """The fallback's predecessors against a node-by-node breadth-first search of the tight
+    subgraph (NumPy): labels and costs on a few integer values (ties, zero-cost edges, no
+    edge, NaN and negative costs); where the goal is reached, the walk along them takes
+    exactly its fewest hops, every hop a tight edge, and each node's move is the first one
+    of least hops."""
+    rng = np.random.default_rng(seed)
+    d = rng.choice([0.0, 1.0, 2.0, 3.0, np.inf], SHAPE, p=[0.3, 0.25, 0.2, 0.15, 0.1])
+    cost = rng.choice(
+        [0.0, 1.0, np.inf, np.nan, -1.0], (26,) + SHAPE, p=[0.5, 0.3, 0.1, 0.05, 0.05]
+    )
+    s, g = random_point(rng, SHAPE), random_point(rng, SHAPE)
+    ref = tight_hop_labels(d, cost, OFFSETS, s)
+    pred, steps = _tight_hops(jnp.asarray(d), jnp.asarray(cost), s, g)
+    pred = np.asarray(pred)
+    if np.isinf(ref[tuple(g)]):
+        return
+    assert int(steps) == int(ref[tuple(g)])
+    node, hops = tuple(g), 0
+    while node != tuple(s):
+        k = int(pred[node])
+        assert k >= 0
+        u = tuple(np.asarray(node) - OFFSETS[k])
+        assert d[node] >= d[u] + cost[k][u] and cost[k][u] >= 0  # a tight edge
+        assert ref[u] == ref[node] - 1
+        cand = [
+            ref[w] + 1
+            if all(0 <= a < n for a, n in zip(w, SHAPE, strict=True))
+            and cost[j][w] >= 0
+            and np.isfinite(cost[j][w])
+            and d[node] >= d[w] + cost[j][w]
+            else np.inf
+            for j in range(26)
+            for w in [tuple(np.asarray(node) - OFFSETS[j])]
+        ]
+        assert k == int(np.argmin(cand))  # the first move of least hops
+        node, hops = u, hops + 1
+    assert hops == int(ref[tuple(g)])
 
 
 @pytest.mark.parametrize("walk", ["labels", "doubling"])
