@@ -15,33 +15,24 @@ from ojax.search._grid import first_argmin, windows
 __all__ = ["tight_hops", "walk_doubling", "walk_kernel", "walk_labels", "walk_loop"]
 
 
-def walk_loop(pred, off, start, goal, found, max_len, unroll: int = 8):
-    """Follow ``pred`` from the goal: (hops, buffer goal-first, reached start).
-
-    ``unroll`` hops per loop iteration (a finished walk stays put), so an accelerator
-    syncs with the host once per ``unroll`` hops, not once per hop.
-    """
+def walk_loop(pred, off, start, goal, found, max_len):
+    """Follow ``pred`` from the goal, one hop per loop trip (the CPU's read-back: a trip
+    costs little there): (hops, buffer goal-first, reached start)."""
     N = pred.size
     dims = jnp.asarray(pred.shape, jnp.int32)
     # one spare row at the end takes the writes past max_len (no copy of the buffer)
     buf0 = jnp.broadcast_to(goal, (max_len + 1, goal.shape[0])).astype(jnp.int32)
 
-    def walking(node, steps):
-        return found & jnp.any(node != start) & (steps < N)
-
     def cond(s):
-        return walking(s[0], s[1])
+        node, steps, _ = s
+        return found & jnp.any(node != start) & (steps < N)
 
     def body(s):
         node, steps, buf = s
-        for _ in range(unroll):
-            go = walking(node, steps)
-            k = pred[tuple(node)].astype(jnp.int32)
-            nxt = jnp.clip(node - off[jnp.maximum(k, 0)], 0, dims - 1)
-            node = jnp.where(go, nxt, node)
-            row = jnp.where(go & (steps + 1 < max_len), steps + 1, max_len)
-            buf = lax.dynamic_update_index_in_dim(buf, node, row, 0)
-            steps = steps + go.astype(jnp.int32)
+        k = pred[tuple(node)].astype(jnp.int32)
+        node = jnp.clip(node - off[jnp.maximum(k, 0)], 0, dims - 1)
+        steps = steps + 1
+        buf = lax.dynamic_update_index_in_dim(buf, node, jnp.minimum(steps, max_len), 0)
         return node, steps, buf
 
     node, hops, buf = lax.while_loop(cond, body, (goal, jnp.int32(0), buf0))
@@ -258,19 +249,16 @@ def tight_hops(d, cost, offsets, start, goal):
         return jnp.pad(x, [(p, p) for p in pad], constant_values=jnp.inf)
 
     dp = padded(d)
-    # tight[k][v]: the edge v - o_k -> v exists and is tight (at its destination v)
-    tight = jnp.stack(
-        [
-            (cp[w] < inf) & (d >= dp[w] + cp[w])
-            for cp, w in (
-                (padded(jnp.where(cost[k] >= 0, cost[k], inf)), w) for k, w in enumerate(wins)
-            )
-        ]
+    cp = jnp.pad(
+        jnp.where(cost >= 0, cost, inf), [(0, 0)] + [(p, p) for p in pad], constant_values=jnp.inf
     )
+    # tight[k][v]: the edge v - o_k -> v exists and is tight (at its destination v)
+    tight = [(cp[k][w] < inf) & (d >= dp[w] + cp[k][w]) for k, w in enumerate(wins)]
+    infs, ones = jnp.full(shape, inf, dtype), jnp.ones(shape, dtype)
 
     def cands(hops):  # hops[v - o_k] + 1 over the tight edges into v
         hp = padded(hops)
-        return (jnp.where(tight[k], hp[w] + 1, inf) for k, w in enumerate(wins))
+        return (lax.select(t, hp[w] + ones, infs) for t, w in zip(tight, wins, strict=True))
 
     def cond(s):
         hops, steps, changed = s

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+from jax import lax
 
 __all__ = ["first_argmin", "no_nan", "shift", "windows"]
 
@@ -34,10 +35,10 @@ def first_argmin(cands, shape, dtype, K: int) -> jax.Array:
     int8 (int32 for K >= 127) of ``shape``."""
     best = jnp.full(shape, jnp.inf, dtype)
     arg = jnp.full(shape, -1, jnp.int8 if K < 127 else jnp.int32)
-    for k, cand in enumerate(cands):
+    for k, cand in enumerate(cands):  # lax.select: no broadcasting wrapper per move
         better = cand < best
-        best = jnp.where(better, cand, best)
-        arg = jnp.where(better, jnp.asarray(k, arg.dtype), arg)
+        best = lax.select(better, cand, best)
+        arg = lax.select(better, jnp.full(shape, k, arg.dtype), arg)
     return arg
 
 
