@@ -168,7 +168,10 @@ def _shortest_path_jit(edge_cost, start, goal, h, *, offsets, max_len, walk, eng
         # The labels travel in the carry and are (formally) changed by the body: otherwise XLA
         # hoists this loop-invariant work out of the loop and runs it even for 0 iterations.
         d, _, _, _, _, r = state
-        hop_pred, steps = tight_hops(d, edge_cost, offsets, start, goal)
+        # the cleaned costs depend on r, so that XLA keeps them (and the padded copy of them
+        # that tight_hops makes) in this rare loop body instead of hoisting them before it
+        clean = jnp.where((edge_cost >= 0) & (r >= 0), edge_cost, jnp.inf)
+        hop_pred, steps = tight_hops(d, clean, offsets, start, goal)
         hops, buf, _ = backtrack(hop_pred, off, start, goal, found, max_len)
         # ``+ 0 * r`` keeps d loop-variant in XLA's eyes (x * 0.0 is not folded for floats)
         d = d + jnp.zeros((), d.dtype) * r.astype(d.dtype)
