@@ -23,9 +23,27 @@ _half_cycle = jax.jit(ojax.half_cycle_displacement, static_argnames="rear")
 
 
 def _ends_up(theta, d):
-    """Both body ends above the ground (the branch the library follows, arctan2 = Eq. 9)."""
-    s = ref.state(theta, d, False)
+    """Both body ends above the ground (the branch the library follows, arctan2 = Eq. 9);
+    False where Eq. 12 has no root with both legs within +-90 deg of vertical (no body
+    state: ``body_state``'s contract, tests/crawl/test_geometry.py)."""
+    try:
+        s = ref.state(theta, d, False)
+    except ValueError:  # brentq: Eq. 12 keeps one sign over the bracket
+        return False
     return s["vf"][1] > 0 and s["vr"][1] > 0
+
+
+#: a design (hypothesis' shrunk find) without a body state at theta = 0.625 rad
+NO_BODY_STATE = dict(
+    h_f=0.015625, H_f=0.015625, b_f=0.01171875, r_f=0.00390625, h_r=0.0234375,
+    H_r=0.01953125, b_r=0.0078125, r_r=0.00390625, L=0.0703125,
+)  # fmt: skip
+
+
+def test_a_design_without_a_body_state_is_not_compared():
+    assert not _ends_up(0.625, NO_BODY_STATE)
+    assert _ends_up(0.25, NO_BODY_STATE)
+    assert not bool(ojax.body_state(jnp.float64(0.625), to_design(NO_BODY_STATE)).converged)
 
 
 @settings(max_examples=12, deadline=None)
