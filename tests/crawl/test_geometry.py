@@ -34,8 +34,13 @@ def np_g(beta, theta, d):
 
 
 def np_beta(theta, d):
+    """Eq. 12's root on the bracket of ``body_state`` (legs within +-90 deg of vertical), or
+    None where Eq. 12 keeps one sign over it (its root lies outside)."""
     half = np.pi / 2 - abs(theta) - 1e-4
-    return scipy.optimize.brentq(np_g, -half, half, args=(theta, d), xtol=1e-15, rtol=1e-14)
+    try:
+        return scipy.optimize.brentq(np_g, -half, half, args=(theta, d), xtol=1e-15, rtol=1e-14)
+    except ValueError:  # f(a) and f(b) of one sign
+        return None
 
 
 def np_half_cycle(theta0, theta1, d):
@@ -104,6 +109,9 @@ def test_body_state_residuals_and_brentq(d, theta):
     design = to_design(d)
     s = ojax.body_state(jnp.float64(theta), design)
     ref = np_beta(theta, d)
+    if ref is None:  # no root on the bracket: none for body_state either
+        assert not bool(s.converged)
+        return
     # Eq. 9's arctan(n/m) equals arctan2 only while both body ends are above the ground
     # (m > 0); below it the state is infeasible (crawl_cycle's contact mask)
     ref_ok = (
@@ -185,6 +193,7 @@ def test_stride_gradient_matches_fd():
 def test_half_cycle_matches_numpy(d, th):
     for t in th:  # both body ends above the ground (see test_body_state_residuals_and_brentq)
         b = np_beta(t, d)
+        assume(b is not None)
         assume(np_leg(t - b, d["h_f"], d["H_f"], d["b_f"], d["r_f"])[2] > 0)
         assume(np_leg(t + b, d["h_r"], d["H_r"], d["b_r"], d["r_r"])[2] > 0)
     hc = ojax.half_cycle_displacement(
