@@ -314,6 +314,6 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     from ojax.sweep.config import validate_config
     from ojax.swim.arm_sweep import ARM_SWEEP_SCHEMA
 
-    # quick: the chunk shape of the kill-and-resume test (tests/swim/test_arm_sweep.py)
-    cfg = {"n_designs": 64, "grid": 8, "chunk": 4} if quick else {"n_designs": 4096, "grid": 12}
+    # quick: two chunks, each one batch of 8 x 8^3 = 4096 configurations of the MJX check
+    cfg = {"n_designs": 16, "grid": 8, "chunk": 8} if quick else {"n_designs": 4096, "grid": 12}
     return run_arm_experiment(validate_config(cfg, ARM_SWEEP_SCHEMA), Path(out_dir))

@@ -171,7 +171,7 @@ def swim_study(out: Path, quick: bool = False, arm: ArmDesign | None = None) -> 
     opt = ojax.optimize_gait(arm, fluid=fluid, **kw)
     names = ["A* (plan_gait)", "A* avoid_contacts", "optimized (optimize_gait)"]
     gaits = [plan, plan_safe, opt.trajectory]
-    n_cycles = 4 if quick else 20  # the speed settles with a time constant of seconds
+    n_cycles = 2 if quick else 20  # the speed settles with a time constant of seconds
     r = swim_rollout(gaits, arm, fluid=fluid, period=DEFAULT_PERIOD, n_cycles=n_cycles)
     speed = np.asarray(r.speed)
     md = [

@@ -148,9 +148,10 @@ def astar_cycle(design: ArmDesign, n: int):
 
 def run(
     out: Path, n: int = 21, K: int = 3, steps=(200, 100), design_steps: int = 8, gif: bool = True,
-    paper_K: int = 10, fixed_length: bool = True,
+    paper_K: int = 10, fixed_length: bool = True, gif_frames: int = 30,
 ) -> dict:  # fmt: skip
-    """Compare, optimize, differentiate and plot for the default design; return metrics."""
+    """Compare, optimize, differentiate and plot for the default design; return metrics.
+    ``gif_frames``: frames of the stroke's GIF (one cycle)."""
     import numpy as np
 
     from ojax.design import ArmDesign, Fluid
@@ -199,7 +200,7 @@ def run(
     files.append(str(out / "fig_trajopt_force.png"))
     if gif:
         note(PROG, f"animating {out / 'stroke.gif'} ...")
-        frames = stroke_frames(cmp.impulse_opt.coef, design)
+        frames = stroke_frames(cmp.impulse_opt.coef, design, frames=gif_frames)
         files.append(str(tp.animate_stroke(frames, out / "stroke.gif")))
     note(PROG, f"co-design: the gradient at the optimum, then {design_steps} design step(s) ...")
     cfg = make_config(K=K, steps=steps)
@@ -298,5 +299,6 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
             design_steps=1,
             paper_K=3,
             fixed_length=False,
+            gif_frames=8,
         )
     return run(out_dir)
