@@ -92,13 +92,14 @@ def contact_check_best(r, best: list[dict], k: int, grid: int, plans=None) -> di
 
 def run_arm_experiment(
     config: dict, out: Path, progress: bool = True, top_k: int = 10, contact_k: int = CONTACT_K,
-    overwrite: bool = False,
+    overwrite: bool = False, figures: bool = True,
 ) -> dict:  # fmt: skip
     """Run the sweep of ``config`` into ``out``; resumes from ``out/chunks`` if present.
 
     Writes ``arm_sweep.npz`` (designs and per-design results), ``arm_sweep.json``
-    (configuration, counts, timing, best designs), ``arm_sweep_params.png`` and
-    ``arm_sweep_best.png``. Returns the JSON metrics. ``overwrite``: delete the chunks
+    (configuration, counts, timing, best designs) and, with ``figures``,
+    ``arm_sweep_params.png`` and ``arm_sweep_best.png`` (the gaits of the best designs,
+    planned for it). Returns the JSON metrics. ``overwrite``: delete the chunks
     in ``out/chunks`` and start afresh (else a folder of another configuration is
     refused with a ValueError naming the settings that differ, before the note of the
     work ahead).
@@ -142,11 +143,12 @@ def run_arm_experiment(
     if r.contact is not None:
         arrays.update({f"contact_{k}": np.asarray(v) for k, v in r.contact._asdict().items()})
     save_npz_atomic(out / "arm_sweep.npz", arrays)
-    plot_thrust_vs_parameters(vals, r.rows, out / "arm_sweep_params.png")
+    if figures:
+        plot_thrust_vs_parameters(vals, r.rows, out / "arm_sweep_params.png")
     best = best_arm_designs(r, top_k)
-    n_fig = min(FIGURE_K, len(best))
+    n_fig = min(FIGURE_K, len(best)) if figures else 0
     plans = []
-    if best:
+    if n_fig:
         around = " around their contacts" if with_contacts else ""
         note(PROG, f"planning the gaits of {_best(n_fig)}{around} for the figure ...")
         plans = best_plans(r, best, n_fig, config["grid"])
@@ -291,12 +293,17 @@ def _configure(p: argparse.ArgumentParser) -> None:
         help="MJX contact check of the planned cycles of the K best designs (0: none)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="write the data only (no figures, so no planning of the best designs' gaits)",
+    )
 
     def run(a) -> int:
         cfg = config_from_args(a)
         run_arm_experiment(
             cfg, Path(a.out), progress=not a.no_progress, contact_k=a.contact_k,
-            overwrite=a.overwrite,
+            overwrite=a.overwrite, figures=not a.no_figures,
         )  # fmt: skip
         return 0
 

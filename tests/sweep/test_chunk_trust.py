@@ -233,36 +233,42 @@ def test_overwrite_starts_afresh(tmp_path, clean):
 # --- races between processes -------------------------------------------------------------
 
 
-def _open_after_barrier(barrier, folder, config, queue, save):
-    barrier.wait(timeout=30)
-    try:
-        s = ChunkStore(folder, config, 3)
-    except ValueError as e:
-        queue.put(("refused", str(e)))
-        return
-    if save:  # identical sweeps write the same chunks into one folder at the same time
-        for i in range(3):
-            s.save(i, {"x": np.arange(4.0) + i})
-        g = s.gather()
-        queue.put(("ok", digest_arrays(g)))
-    else:
-        queue.put(("ok", ""))
+def _open_after_barrier(barrier, folders, config, queue, save):
+    for t, folder in enumerate(folders):  # one race per folder, the racers released together
+        barrier.wait(timeout=30)
+        try:
+            s = ChunkStore(folder, config, 3)
+        except ValueError as e:
+            queue.put((t, "refused", str(e)))
+            continue
+        if save:  # identical sweeps write the same chunks into one folder at the same time
+            for i in range(3):
+                s.save(i, {"x": np.arange(4.0) + i})
+            g = s.gather()
+            queue.put((t, "ok", digest_arrays(g)))
+        else:
+            queue.put((t, "ok", ""))
 
 
 # the forked children touch NumPy and the file system only, never JAX's threads
 _FORK_OK = pytest.mark.filterwarnings("ignore:os.fork:RuntimeWarning")
 
 
-def _race(folder, configs, save=False):
+def _race(folders, configs, save=False):
+    """One process per configuration races the others on each new folder in turn (a barrier
+    before each folder); returns, per folder, the (outcome, message) of every process."""
     ctx = mp.get_context("fork")
     barrier, queue = ctx.Barrier(len(configs)), ctx.Queue()
     procs = [
-        ctx.Process(target=_open_after_barrier, args=(barrier, folder, c, queue, save))
+        ctx.Process(target=_open_after_barrier, args=(barrier, folders, c, queue, save))
         for c in configs
     ]
     for p in procs:
         p.start()
-    out = [queue.get(timeout=60) for _ in procs]
+    out = [[] for _ in folders]
+    for _ in range(len(folders) * len(procs)):
+        t, kind, msg = queue.get(timeout=60)
+        out[t].append((kind, msg))
     for p in procs:
         p.join(timeout=60)
         assert p.exitcode == 0
@@ -271,9 +277,8 @@ def _race(folder, configs, save=False):
 
 @_FORK_OK
 def test_two_configurations_racing_on_a_new_folder_exactly_one_is_accepted(tmp_path):
-    for t in range(20):
-        folder = tmp_path / f"t{t}"
-        out = _race(folder, [{"who": 0}, {"who": 1}])
+    folders = [tmp_path / f"t{t}" for t in range(20)]
+    for folder, out in zip(folders, _race(folders, [{"who": 0}, {"who": 1}]), strict=True):
         assert sorted(o[0] for o in out) == ["ok", "refused"], out
         msg = next(m for kind, m in out if kind == "refused")
         assert str(folder) in msg and re.search(r"who: \d in the folder, \d now", msg)
@@ -282,9 +287,9 @@ def test_two_configurations_racing_on_a_new_folder_exactly_one_is_accepted(tmp_p
 
 @_FORK_OK
 def test_identical_configurations_racing_both_succeed_with_identical_results(tmp_path):
-    for t in range(10):
-        folder = tmp_path / f"t{t}"
-        out = _race(folder, [{"who": "same"}, {"who": "same"}], save=True)
+    folders = [tmp_path / f"t{t}" for t in range(10)]
+    outs = _race(folders, [{"who": "same"}, {"who": "same"}], save=True)
+    for folder, out in zip(folders, outs, strict=True):
         assert [o[0] for o in out] == ["ok", "ok"] and out[0][1] == out[1][1], out
         assert not list(folder.glob(".*.tmp"))
 

@@ -103,8 +103,8 @@ def test_infeasible_design_is_masked_not_nan():
 def _sweep_cmd(out: Path):
     return [
         sys.executable, "-m", "ojax", "sweep", "arm", "--n-designs", "64", "--grid", "8",
-        "--chunk", "4", "--seed", "5", "--contact-check", "0", "--no-contacts", "--out", str(out),
-        "--no-progress",
+        "--chunk", "4", "--seed", "5", "--contact-check", "0", "--no-contacts", "--no-figures",
+        "--out", str(out), "--no-progress",
     ]  # fmt: skip
 
 
@@ -112,6 +112,7 @@ def test_sweep_resumes_after_kill_with_identical_results(tmp_path):
     env = dict(ENV)  # the console script's environment: float32, the suite's compile flags
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     subprocess.run(_sweep_cmd(ref), env=env, check=True, capture_output=True, timeout=600)
+    assert (ref / "arm_sweep.json").exists() and not list(ref.glob("*.png"))  # --no-figures
     # start again into another folder and SIGKILL it once a few chunks are on disk
     p = subprocess.Popen(
         _sweep_cmd(cut), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
