@@ -148,6 +148,10 @@ def test_contact_check_of_the_best_designs_without_contacts(tmp_path):
 
     cfg = _cfg(n_designs=4, grid=4, chunk=4, seed=2, contacts=False)
     m = run_arm_experiment(cfg, tmp_path, progress=False, top_k=2, contact_k=1)
+    assert {p.name for p in tmp_path.glob("*.png")} == {
+        "arm_sweep_params.png",
+        "arm_sweep_best.png",
+    }
     c = m["contact_check_of_best"]
     assert c["n_checked"] == 1 and 0 <= c["n_colliding"] <= 1 and m["contacts"] is None
     row = m["best"][0]
@@ -164,7 +168,9 @@ def test_sweep_with_contacts_plans_around_each_designs_contacts(tmp_path):
 
     cfg = _cfg(n_designs=8, grid=4, chunk=4, seed=7)
     assert cfg["contacts"] is True  # the default
-    m = run_arm_experiment(cfg, tmp_path, progress=False, top_k=3, contact_k=2)
+    # the data only (the figures with contacts: ojax reproduce --quick, tests/cli)
+    m = run_arm_experiment(cfg, tmp_path, progress=False, top_k=3, contact_k=2, figures=False)
+    assert not list(tmp_path.glob("*.png"))
     a = dict(np.load(tmp_path / "arm_sweep.npz"))
     rows = ArmSweepRow(*(a[k] for k in ArmSweepRow._fields))
     c = ArmContactRow(*(a[f"contact_{k}"] for k in ArmContactRow._fields))
