@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from ojax.search._grid import first_argmin, windows
+from ojax.search._grid import first_argmin, no_nan, windows
 
 __all__ = ["tight_hops", "walk_doubling", "walk_kernel", "walk_labels", "walk_loop"]
 
@@ -249,9 +249,7 @@ def tight_hops(d, cost, offsets, start, goal):
         return jnp.pad(x, [(p, p) for p in pad], constant_values=jnp.inf)
 
     dp = padded(d)
-    cp = jnp.pad(
-        jnp.where(cost >= 0, cost, inf), [(0, 0)] + [(p, p) for p in pad], constant_values=jnp.inf
-    )
+    cp = jnp.pad(no_nan(cost), [(0, 0)] + [(p, p) for p in pad], constant_values=jnp.inf)
     # tight[k][v]: the edge v - o_k -> v exists and is tight (at its destination v)
     tight = [(cp[k][w] < inf) & (d >= dp[w] + cp[k][w]) for k, w in enumerate(wins)]
     infs, ones = jnp.full(shape, inf, dtype), jnp.ones(shape, dtype)

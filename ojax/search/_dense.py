@@ -29,9 +29,7 @@ def incoming(edge_cost, offsets):
     return jnp.stack([shift(edge_cost[k], o, jnp.inf) for k, o in enumerate(offsets)])
 
 
-def relax_dense(
-    cin, h, d0, goal_flat, offsets, inner, batched: bool, boxes: bool = True, start=None
-):
+def relax_dense(cin, h, d0, goal_flat, offsets, inner, batched: bool, start=None):
     """Dense label correcting, for one problem or a batch with a trailing batch axis.
 
     Arguments:
@@ -42,8 +40,8 @@ def relax_dense(
         offsets: static moves; inner: static steps per convergence check.
         batched: static; False: no batch axis anywhere (d0 (*grid), goal_flat (),
             h () or (*grid)): a trailing unit axis would defeat vectorization on CPU.
-        boxes: static; relax on growing boxes around the start first (unbatched only).
-        start: (ndim,) int start point for the boxes (default: the argmin of d0).
+        start: (ndim,) int start point of the growing boxes of an unbatched problem, which
+            are relaxed first (default: the argmin of d0).
 
     Each step is one fused pass ``d[v] = min(d[v], min_k d[v - o_k] + cin_k[v])`` over
     the inf-padded labels (every cost read once per step, for all B members at once:
@@ -128,7 +126,7 @@ def relax_dense(
 
     run0 = jnp.ones(goal_flat.shape, bool)
     state = (dp0, run0, jnp.zeros(goal_flat.shape, jnp.int32), jnp.int32(0))
-    if boxes and not batched:
+    if not batched:
         # Growing boxes: after S steps only nodes within S moves of the start can have
         # finite labels, so while that region fits a box of static extent E, the steps
         # run on the box only (a dynamic origin; the rest of the grid is inf and stays).

@@ -54,7 +54,7 @@ def fixed_point(edge_cost, h, d0, goal, offsets, start=None, engine=DENSE):
             hp = h if h.ndim == 0 else pad_grid(h, shape, offsets, block, 0)
             valid = d0[tuple(s)] == 0
             return relax_blocks(cp, hp, s, g, shape, offsets, block, chunk, valid)
-        return relax_dense(incoming(c, offsets), h, d0, gf, offsets, INNER, False, True, s)
+        return relax_dense(incoming(c, offsets), h, d0, gf, offsets, INNER, False, s)
 
     @jax.custom_batching.custom_vmap
     def solve(c, h, d0, gf, s):
