@@ -33,6 +33,8 @@ _cache = os.environ.get("OJAX_JAX_CACHE", str(_root))
 if _cache.strip().lower() != "off":
     jax.config.update("jax_compilation_cache_dir", _cache)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+else:  # without a folder JAX still hashes every program for its cache: about 3 % of a compile
+    jax.config.update("jax_enable_compilation_cache", False)
 # the console script's own cache (``ojax --cache-dir``): every ``ojax`` subprocess of the suite
 # shares one folder, so a command that several tests run (a sweep killed and resumed, two
 # racing writers) compiles once per clone

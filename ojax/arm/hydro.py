@@ -29,6 +29,7 @@ def projected_area_from_normal(normal: Array, plate_area: Array) -> Array:
     return plate_area * jnp.abs(normal[..., SWIM_AXIS])
 
 
+@jax.jit
 def projected_area(q: Array, design: ArmDesign) -> Array:
     """Projected paddle area for joint angles ``q`` (..., 3) → (...,) in m^2.
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 
 from ojax.arm.kresling import tower_height
@@ -84,6 +85,7 @@ def arm_fk_from_joints(
     return jnp.stack(rows, axis=-2)
 
 
+@jax.jit
 def arm_fk(q: Array, design: ArmDesign) -> Array:
     """Paddle-frame transform of the arm by the closed form of Eq. 21 (and Table 2's offsets).
 

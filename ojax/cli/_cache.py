@@ -50,7 +50,7 @@ def resolve_cache_dir(flag: str | None) -> Path | None:
 
 
 def enable_compilation_cache(folder: Path | None) -> Path | None:
-    """Point JAX's persistent compilation cache at ``folder`` (None: leave it off).
+    """Point JAX's persistent compilation cache at ``folder`` (None: turn it off).
 
     A folder that cannot be created disables the cache with a one-line notice on stderr
     instead of failing the command.
@@ -58,17 +58,20 @@ def enable_compilation_cache(folder: Path | None) -> Path | None:
     Returns:
         The folder in use, or None.
     """
-    if folder is None:
-        return None
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        import sys
+    if folder is not None:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            import sys
 
-        print(f"ojax: compilation cache disabled ({folder}: {e.strerror})", file=sys.stderr)
-        return None
+            print(f"ojax: compilation cache disabled ({folder}: {e.strerror})", file=sys.stderr)
+            folder = None
     import jax
 
+    # off means off: without a folder JAX would still hash every program for its cache
+    jax.config.update("jax_enable_compilation_cache", folder is not None)
+    if folder is None:
+        return None
     jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_S)
     return folder

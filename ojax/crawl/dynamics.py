@@ -12,6 +12,7 @@ the friction directions swapped. Forces are in N, accelerations in m/s^2.
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -339,6 +340,12 @@ def crawl_cycle(
         )
     for name, v in (("dT", dT), ("tau", tau), ("g", g)):
         _check_positive(name, v)
+    return _crawl_cycle(theta, dT, design, g, tau, rear=rear, anchoring=anchoring)
+
+
+@partial(jax.jit, static_argnames=("rear", "anchoring"))
+def _crawl_cycle(theta, dT, design: CrawlDesign, g, tau, rear: str, anchoring: str):
+    """:func:`crawl_cycle` after its checks, compiled once per shape and reading."""
     d = design.astype(jnp.result_type(theta, *jax.tree_util.tree_leaves(design)))
     theta = theta.astype(d.L.dtype)
     st = body_path(theta, d)
@@ -447,6 +454,7 @@ class CrawlObjectives(NamedTuple):
     valid: jax.Array
 
 
+@partial(jax.jit, static_argnames=("actuation", "rear", "anchoring", "max_iter", "solver"))
 def crawl_objectives(
     design: CrawlDesign,
     actuation: Actuation = DEFAULT_ACTUATION,
@@ -466,8 +474,8 @@ def crawl_objectives(
         actuation: :class:`Actuation` (static); default 0.1 -> 0.5 rad, 8 samples per
             half cycle, 1 s per cycle (MODEL.md).
         tau, rear, anchoring: see :func:`crawl_cycle` (``rear`` and ``anchoring`` static).
-        max_iter: iteration bound of each beta solve.
-        solver: ``"newton"`` or ``"closed"``, see :func:`ojax.body_state`.
+        max_iter: iteration bound of each beta solve (static).
+        solver: ``"newton"`` or ``"closed"``, see :func:`ojax.body_state` (static).
 
     Returns:
         :class:`CrawlObjectives`.

@@ -15,6 +15,7 @@ end behind the rear foot with the rear leg the mirror image of the front one
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -246,6 +247,7 @@ def _body_state_scalar(theta, design, beta0, max_iter, solver="newton"):
     )
 
 
+@partial(jax.jit, static_argnames=("max_iter", "solver"))
 def body_state(
     theta, design: CrawlDesign, *, beta0=None, max_iter: int = 40, solver: str = "newton"
 ) -> BodyState:
@@ -262,10 +264,10 @@ def body_state(
         theta: circumference angle (rad), ``|theta| < pi/2``.
         design: :class:`ojax.CrawlDesign`.
         beta0: initial guess for beta (default 0, the symmetric state).
-        max_iter: iteration bound of the root finder.
+        max_iter: iteration bound of the root finder (static).
         solver: ``"newton"`` (default; bracketed safeguarded Newton with implicit-diff
             derivatives) or ``"closed"`` (``arctan(-Q/P)``, :func:`beta_closed_form`; the
-            same root, masked the same way).
+            same root, masked the same way); static.
 
     Returns:
         :class:`BodyState` with theta's shape.
@@ -293,6 +295,7 @@ def body_state(
     return BodyState(*(x.reshape(shape) for x in out))
 
 
+@partial(jax.jit, static_argnames=("max_iter", "solver"))
 def body_path(
     theta, design: CrawlDesign, *, max_iter: int = 40, solver: str = "newton"
 ) -> BodyState:
@@ -302,8 +305,8 @@ def body_path(
     Arguments:
         theta: (K,) body angles (rad).
         design: :class:`ojax.CrawlDesign` with scalar leaves.
-        max_iter: iteration bound of each root solve.
-        solver: see :func:`body_state`.
+        max_iter: iteration bound of each root solve (static).
+        solver: see :func:`body_state` (static).
 
     Returns:
         :class:`BodyState` with fields of shape (K,).
@@ -378,6 +381,7 @@ def cog_offsets(state: BodyState, design: CrawlDesign, rear: str = "mirror") -> 
     return CogOffsets(X_f, X_r, Y)
 
 
+@partial(jax.jit, static_argnames=("rear",))
 def half_cycle_displacement(
     theta0, theta1, design: CrawlDesign, *, rear: str = "mirror"
 ) -> HalfCycle:

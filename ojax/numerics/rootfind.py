@@ -48,8 +48,12 @@ def _default_xtol(dtype) -> float:
     return float(64 * jnp.finfo(dtype).eps)
 
 
+@partial(jax.jit, static_argnums=(0, 5, 6))
 def _solve(f, lo, hi, x0, args, xtol, max_iter):
-    """The safeguarded Newton iteration (no derivative rule; see bracketed_root)."""
+    """The safeguarded Newton iteration (no derivative rule; see bracketed_root).
+
+    Compiled once per ``f``, tolerance, bound and argument shapes: an eager call of
+    :func:`bracketed_root` reuses the program instead of compiling its loop again."""
     dfdx = jax.grad(lambda x: f(x, *args))
     f_lo = f(lo, *args)
     f_hi = f(hi, *args)

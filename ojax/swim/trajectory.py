@@ -160,8 +160,17 @@ def evaluate(coef: Array, t: Array, design: ArmDesign, period: float = DEFAULT_P
         >>> tr.q.shape
         (16, 3)
     """
-    K = n_harmonics(coef)
+    n_harmonics(coef)
     check_finite("coef", coef)
+    check_period(period)
+    check_finite("t", t)
+    return _evaluate(coef, t, design, period)
+
+
+@jax.jit
+def _evaluate(coef: Array, t: Array, design: ArmDesign, period) -> JointTrajectory:
+    """:func:`evaluate` after its checks, compiled once per shape."""
+    K = n_harmonics(coef)
     B, dB, ddB = fourier_basis(t, K, period)
     z, zd, zdd = B @ coef, dB @ coef, ddB @ coef
     _, qr = joint_center_radius(design)

@@ -212,10 +212,10 @@ def test_fk_broadcasts_over_leading_axes():
 def test_jit_equals_eager():
     d = design64()
     q = jax.random.uniform(jax.random.PRNGKey(2), (7, 3), jnp.float64, 0.0, 1.2)
-    np.testing.assert_allclose(jax.jit(ojax.arm_fk)(q, d), ojax.arm_fk(q, d), atol=1e-15)
-    np.testing.assert_allclose(
-        jax.jit(ojax.projected_area)(q, d), ojax.projected_area(q, d), atol=1e-18
-    )
+    with jax.disable_jit():  # op by op (arm_fk and projected_area are compiled)
+        fk, area = ojax.arm_fk(q, d), ojax.projected_area(q, d)
+    np.testing.assert_allclose(jax.jit(ojax.arm_fk)(q, d), fk, atol=1e-15)
+    np.testing.assert_allclose(jax.jit(ojax.projected_area)(q, d), area, atol=1e-18)
 
 
 def test_defaults_follow_jax_default_float_and_run_in_both():

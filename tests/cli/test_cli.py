@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import jax
 import pytest
 
 from benchmarks import format_table, render_markdown, update_markdown
@@ -99,7 +100,14 @@ def test_cache_dir_precedence(tmp_path, monkeypatch):
     assert resolve_cache_dir("off") is None and resolve_cache_dir(" OFF ") is None
     monkeypatch.setenv("OJAX_CACHE_DIR", "0")
     assert resolve_cache_dir(None) is None
-    assert enable_compilation_cache(None) is None
     blocked = tmp_path / "file"
     blocked.write_text("")
-    assert enable_compilation_cache(blocked / "sub") is None  # cannot be created: off
+    was = jax.config.jax_enable_compilation_cache
+    try:
+        assert enable_compilation_cache(None) is None
+        assert jax.config.jax_enable_compilation_cache is False  # no hashing for no cache
+        jax.config.update("jax_enable_compilation_cache", True)
+        assert enable_compilation_cache(blocked / "sub") is None  # cannot be created: off
+        assert jax.config.jax_enable_compilation_cache is False
+    finally:
+        jax.config.update("jax_enable_compilation_cache", was)

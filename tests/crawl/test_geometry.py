@@ -217,7 +217,8 @@ def test_jit_vmap_loop_and_float32():
     # float32 leaves (the default design follows JAX's default dtype: float64 under x64)
     d = ojax.CrawlDesign().astype(jnp.float32).replace(h_f=np.float32(0.02))
     th = jnp.linspace(0.0, 0.8, 5, dtype=jnp.float32)
-    eager = ojax.body_state(th, d)
+    with jax.disable_jit():  # op by op (ojax.body_state is compiled)
+        eager = ojax.body_state(th, d)
     jitted = jax.jit(ojax.body_state)(th, d)
     loop = [ojax.body_state(t, d).beta for t in th]
     assert eager.beta.dtype == jnp.float32

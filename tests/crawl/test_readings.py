@@ -140,7 +140,9 @@ def test_no_slip_cycle_jit_equals_eager_and_is_the_half_cycle_sum():
         d = ojax.CrawlDesign().astype(dtype).replace(h_r=dtype(0.013))
         th = th64.astype(dtype)
         fn = partial(ojax.crawl_cycle, rear=rear, anchoring="no_slip")
-        eager, jitted = fn(th, 0.125, d), jax.jit(fn)(th, 0.125, d)
+        with jax.disable_jit():  # op by op (crawl_cycle's core is compiled)
+            eager = fn(th, 0.125, d)
+        jitted = jax.jit(fn)(th, 0.125, d)
         assert eager.stride.dtype == jitted.stride.dtype == dtype
         np.testing.assert_allclose(jitted.stride, eager.stride, rtol=tol)
         np.testing.assert_allclose(jitted.F_R_rear, eager.F_R_rear, rtol=tol)
