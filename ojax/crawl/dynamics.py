@@ -94,6 +94,7 @@ def second_difference(l, dT, shift=0.0):
     return (nxt - 2.0 * l + prv) / (dT * dT)
 
 
+@partial(jax.jit, static_argnames=("n_half",))
 def actuation_profile(theta0, theta1, n_half: int):
     """A smooth periodic actuation: ``theta_k = theta0 + (theta1 - theta0)(1 - cos(pi k / n_half))/2``.
 

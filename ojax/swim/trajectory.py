@@ -19,6 +19,7 @@ rows 1..K the cosine and rows K+1..2K the sine amplitudes (rad), one column per 
 
 from __future__ import annotations
 
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -209,6 +210,14 @@ def fit(q: Array, t: Array, design: ArmDesign, K: int, period: float = DEFAULT_P
         raise ValueError(f"t must have shape (M,) = {q.shape[:1]} (one time per q), got {t.shape}")
     if q.shape[0] < 2 * K + 1:
         raise ValueError(f"q needs at least 2K+1 = {2 * K + 1} samples, got {q.shape[0]}")
+    check_period(period)
+    check_finite("t", t)
+    return _fit(q, t, design, period, K=K)
+
+
+@partial(jax.jit, static_argnames=("K",))
+def _fit(q: Array, t: Array, design: ArmDesign, period, K: int) -> Array:
+    """:func:`fit` after its checks, compiled once per shape and ``K``."""
     B, _, _ = fourier_basis(t, K, period)
     coef, *_ = jnp.linalg.lstsq(B, z_from_q(q, design))
     return coef
